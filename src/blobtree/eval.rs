@@ -1,0 +1,448 @@
+//! Point and batch evaluation of a program: field, analytic gradient, colour and part id.
+//!
+//! The batch evaluator runs the instruction list once per batch, each instruction over all
+//! points (structure of arrays), so a sampler leaf of 512 voxels costs one pass over its pruned
+//! program, not 512 tree walks. A single point is a batch of one: point and batch results are
+//! identical bit for bit.
+//!
+//! Attribute rules (MATH.md §3.2): Σ weights colours by the positive child fields (first
+//! child's colour where all are 0); ⊕n by f_iⁿ; ∪ and ∩ take the winning child's attributes;
+//! the difference keeps the base's colour and part (the cut surface is the base material);
+//! a controlled blend takes the winning group's Σ rule. The part id of a blend is the part of
+//! its largest child. Warps and transforms carry attributes with the point.
+
+use glam::{Mat3A, Vec3A};
+
+use super::model::Model;
+use super::program::{Op, Program};
+
+/// What a batch evaluation computes besides the field.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Want {
+    /// The analytic gradient.
+    pub gradient: bool,
+    /// Colour and part id.
+    pub attributes: bool,
+}
+
+impl Want {
+    /// Field only.
+    pub const FIELD: Want = Want {
+        gradient: false,
+        attributes: false,
+    };
+    /// Field, gradient, colour and part.
+    pub const ALL: Want = Want {
+        gradient: true,
+        attributes: true,
+    };
+}
+
+/// Everything known at one point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// Field value (inside where > 0.5).
+    pub field: f32,
+    /// Gradient of the field.
+    pub gradient: Vec3A,
+    /// Linear RGB colour.
+    pub color: Vec3A,
+    /// Part id.
+    pub part: i32,
+}
+
+/// Reusable scratch memory for evaluating programs. One per thread.
+#[derive(Debug, Default)]
+pub struct Evaluator {
+    n: usize,
+    pts: Vec<Vec3A>,
+    jac: Vec<Mat3A>,
+    f: Vec<f32>,
+    g: Vec<Vec3A>,
+    c: Vec<Vec3A>,
+    part: Vec<i32>,
+    /// Σ of positive weights and of weighted colours, per point (attribute scratch).
+    w: Vec<f32>,
+    wc: Vec<Vec3A>,
+    /// Primitive evaluations performed (points × primitives), for the sampler's counters.
+    pub primitive_evaluations: u64,
+}
+
+/// The result buffers of a batch evaluation (field always; the rest as requested).
+#[derive(Debug, Default, Clone)]
+pub struct Batch {
+    /// Field values.
+    pub field: Vec<f32>,
+    /// Gradients (empty unless requested).
+    pub gradient: Vec<Vec3A>,
+    /// Colours (empty unless requested).
+    pub color: Vec<Vec3A>,
+    /// Part ids (empty unless requested).
+    pub part: Vec<i32>,
+}
+
+impl Evaluator {
+    /// A new evaluator with no memory reserved yet.
+    pub fn new() -> Evaluator {
+        Evaluator::default()
+    }
+
+    fn reserve(&mut self, p: &Program, n: usize, want: Want) {
+        self.n = n;
+        let slots = p.slot_count() * n;
+        let stack = p.max_stack().max(1) * n;
+        grow(&mut self.pts, slots, Vec3A::ZERO);
+        grow(&mut self.f, stack, 0.0);
+        if want.gradient {
+            grow(&mut self.jac, slots, Mat3A::IDENTITY);
+            grow(&mut self.g, stack, Vec3A::ZERO);
+        }
+        if want.attributes {
+            grow(&mut self.c, stack, Vec3A::ZERO);
+            grow(&mut self.part, stack, 0);
+            grow(&mut self.w, n, 0.0);
+            grow(&mut self.wc, n, Vec3A::ZERO);
+        }
+    }
+
+    /// Evaluates `program` at every point, writing `out` (resized to the point count).
+    pub fn eval_batch(&mut self, model: &Model, program: &Program, points: &[Vec3A], want: Want, out: &mut Batch) {
+        let n = points.len();
+        out.field.resize(n, 0.0);
+        if want.gradient {
+            out.gradient.resize(n, Vec3A::ZERO);
+        } else {
+            out.gradient.clear();
+        }
+        if want.attributes {
+            out.color.resize(n, Vec3A::ZERO);
+            out.part.resize(n, 0);
+        } else {
+            out.color.clear();
+            out.part.clear();
+        }
+        if n == 0 {
+            return;
+        }
+        self.run(model, program, points, want);
+        out.field.copy_from_slice(&self.f[..n]);
+        if want.gradient {
+            out.gradient.copy_from_slice(&self.g[..n]);
+        }
+        if want.attributes {
+            out.color.copy_from_slice(&self.c[..n]);
+            out.part.copy_from_slice(&self.part[..n]);
+        }
+    }
+
+    /// Evaluates one point.
+    pub fn eval_point(&mut self, model: &Model, program: &Program, p: Vec3A, want: Want) -> Sample {
+        self.run(model, program, &[p], want);
+        Sample {
+            field: self.f[0],
+            gradient: if want.gradient { self.g[0] } else { Vec3A::ZERO },
+            color: if want.attributes { self.c[0] } else { Vec3A::ZERO },
+            part: if want.attributes { self.part[0] } else { 0 },
+        }
+    }
+
+    /// Runs the program; results are left at stack level 0. `record` (if given) receives
+    /// every instruction's field value at point 0 (used by the Lipschitz bounds).
+    pub(crate) fn run_recording(&mut self, model: &Model, program: &Program, p: Vec3A, record: &mut Vec<f32>) {
+        record.clear();
+        self.run_inner(model, program, &[p], Want::FIELD, Some(record));
+    }
+
+    fn run(&mut self, model: &Model, program: &Program, points: &[Vec3A], want: Want) {
+        self.run_inner(model, program, points, want, None);
+    }
+
+    fn run_inner(
+        &mut self,
+        model: &Model,
+        program: &Program,
+        points: &[Vec3A],
+        want: Want,
+        mut record: Option<&mut Vec<f32>>,
+    ) {
+        let n = points.len();
+        self.reserve(program, n, want);
+        self.pts[..n].copy_from_slice(points);
+        if want.gradient {
+            self.jac[..n].fill(Mat3A::IDENTITY);
+        }
+        // Spaces, parents first.
+        for (k, sr) in program.spaces.iter().enumerate() {
+            let slot = k + 1;
+            let sp = &model.spaces[sr.space as usize];
+            let (src, dst) = self.pts.split_at_mut(slot * n);
+            let src = &src[sr.parent as usize * n..sr.parent as usize * n + n];
+            let dst = &mut dst[..n];
+            if want.gradient {
+                let lin = sp.pre.matrix3;
+                let (jsrc, jdst) = self.jac.split_at_mut(slot * n);
+                let jsrc = &jsrc[sr.parent as usize * n..sr.parent as usize * n + n];
+                for i in 0..n {
+                    let (q, j) = sp.warp.inverse_with_jacobian(sp.pre.transform_point3a(src[i]));
+                    dst[i] = q;
+                    jdst[i] = j * lin * jsrc[i];
+                }
+            } else {
+                for i in 0..n {
+                    dst[i] = sp.warp.inverse(sp.pre.transform_point3a(src[i]));
+                }
+            }
+        }
+        let mut top = 0usize;
+        for ins in &program.instrs {
+            let a = ins.arity as usize;
+            match ins.op {
+                Op::Prim { prim, slot } => {
+                    let pr = &model.prims[prim as usize];
+                    let s = slot as usize * n;
+                    let o = top * n;
+                    self.primitive_evaluations += n as u64;
+                    let (f, pts) = (&mut self.f[o..o + n], &self.pts[s..s + n]);
+                    if want.gradient {
+                        let g = &mut self.g[o..o + n];
+                        let jac = &self.jac[s..s + n];
+                        let scale = 2.0 * pr.inv_r2 * pr.strength;
+                        for i in 0..n {
+                            let v = pr.shape.offset(pr.to_local.transform_point3a(pts[i]));
+                            let q = v.length_squared() * pr.inv_r2;
+                            let (val, dq) = pr.falloff.value_and_dq(q);
+                            f[i] = pr.strength * val;
+                            let gl = pr.grad_back * (v * (dq * scale));
+                            g[i] = if slot == 0 { gl } else { jac[i].transpose() * gl };
+                        }
+                    } else {
+                        for i in 0..n {
+                            let v = pr.shape.offset(pr.to_local.transform_point3a(pts[i]));
+                            f[i] = pr.strength * pr.falloff.value(v.length_squared() * pr.inv_r2);
+                        }
+                    }
+                    if want.attributes {
+                        self.c[o..o + n].fill(pr.color);
+                        self.part[o..o + n].fill(pr.part);
+                    }
+                    top += 1;
+                }
+                Op::Const { value, attr_prim } => {
+                    let o = top * n;
+                    self.f[o..o + n].fill(value);
+                    if want.gradient {
+                        self.g[o..o + n].fill(Vec3A::ZERO);
+                    }
+                    if want.attributes {
+                        let pr = &model.prims[attr_prim as usize];
+                        self.c[o..o + n].fill(pr.color);
+                        self.part[o..o + n].fill(pr.part);
+                    }
+                    top += 1;
+                }
+                Op::Sum => {
+                    let b = top - a;
+                    if want.attributes {
+                        self.blend_attributes(b, a, |f| if f > 0.0 { f } else { 0.0 });
+                    }
+                    self.accumulate(b, a, want.gradient);
+                    top = b + 1;
+                }
+                Op::Ricci { n: e, int_n } => {
+                    let b = top - a;
+                    let pw = move |f: f32| -> f32 {
+                        let f = f.max(0.0);
+                        if int_n > 0 { f.powi(int_n as i32) } else { f.powf(e) }
+                    };
+                    if want.attributes {
+                        self.blend_attributes(b, a, pw);
+                    }
+                    let inv = 1.0 / e;
+                    for i in 0..n {
+                        let mut s = 0.0f32;
+                        for j in 0..a {
+                            s += pw(self.f[(b + j) * n + i]);
+                        }
+                        let root = match int_n {
+                            1 => s,
+                            2 => s.sqrt(),
+                            3 => s.cbrt(),
+                            _ => s.powf(inv),
+                        };
+                        if want.gradient {
+                            let mut gs = Vec3A::ZERO;
+                            if s > 0.0 {
+                                for j in 0..a {
+                                    let fj = self.f[(b + j) * n + i];
+                                    if fj > 0.0 {
+                                        let d = if int_n > 0 { fj.powi(int_n as i32 - 1) } else { fj.powf(e - 1.0) };
+                                        gs += self.g[(b + j) * n + i] * d;
+                                    }
+                                }
+                                gs *= root / s;
+                            }
+                            self.g[b * n + i] = gs;
+                        }
+                        self.f[b * n + i] = root;
+                    }
+                    top = b + 1;
+                }
+                Op::Union | Op::Intersection | Op::Difference => {
+                    let b = top - a;
+                    let kind = ins.op;
+                    for i in 0..n {
+                        let mut best = self.f[b * n + i];
+                        let mut win = 0usize;
+                        for j in 1..a {
+                            let fj = self.f[(b + j) * n + i];
+                            let better = match kind {
+                                Op::Union => fj > best,
+                                Op::Intersection => fj < best,
+                                _ => 1.0 - fj < best,
+                            };
+                            if better {
+                                best = if matches!(kind, Op::Difference) { 1.0 - fj } else { fj };
+                                win = j;
+                            }
+                        }
+                        self.f[b * n + i] = best;
+                        if win != 0 {
+                            let src = (b + win) * n + i;
+                            if want.gradient {
+                                let g = self.g[src];
+                                self.g[b * n + i] = if matches!(kind, Op::Difference) { -g } else { g };
+                            }
+                            if want.attributes && !matches!(kind, Op::Difference) {
+                                self.c[b * n + i] = self.c[src];
+                                self.part[b * n + i] = self.part[src];
+                            }
+                        }
+                    }
+                    top = b + 1;
+                }
+                Op::Control { start, count } => {
+                    let b = top - a;
+                    for i in 0..n {
+                        let mut best = f32::NEG_INFINITY;
+                        let mut best_g: &[u32] = &[];
+                        for members in program.group_records(start, count) {
+                            let mut s = 0.0f32;
+                            for (k, &m) in members.iter().enumerate() {
+                                let v = self.f[(b + m as usize) * n + i];
+                                s = if k == 0 { v } else { s + v };
+                            }
+                            if s > best {
+                                best = s;
+                                best_g = members;
+                            }
+                        }
+                        if want.gradient {
+                            let mut g = Vec3A::ZERO;
+                            for &m in best_g {
+                                g += self.g[(b + m as usize) * n + i];
+                            }
+                            self.g[b * n + i] = g;
+                        }
+                        if want.attributes {
+                            let (mut w, mut wc) = (0.0f32, Vec3A::ZERO);
+                            let mut bf = f32::NEG_INFINITY;
+                            let mut bp = self.part[(b + best_g[0] as usize) * n + i];
+                            for &m in best_g {
+                                let idx = (b + m as usize) * n + i;
+                                let fm = self.f[idx];
+                                if fm > 0.0 {
+                                    w += fm;
+                                    wc += self.c[idx] * fm;
+                                }
+                                if fm > bf {
+                                    bf = fm;
+                                    bp = self.part[idx];
+                                }
+                            }
+                            self.c[b * n + i] = if w > 0.0 { wc / w } else { self.c[(b + best_g[0] as usize) * n + i] };
+                            self.part[b * n + i] = bp;
+                        }
+                        self.f[b * n + i] = best;
+                    }
+                    top = b + 1;
+                }
+            }
+            if let Some(r) = record.as_deref_mut() {
+                r.push(self.f[(top - 1) * n]);
+            }
+        }
+        debug_assert_eq!(top, 1);
+    }
+
+    /// Σ of the children's fields (and gradients) into level `b`, in child order.
+    fn accumulate(&mut self, b: usize, a: usize, gradient: bool) {
+        let n = self.n;
+        let (head, tail) = self.f.split_at_mut((b + 1) * n);
+        let acc = &mut head[b * n..];
+        for j in 1..a {
+            let src = &tail[(j - 1) * n..j * n];
+            for i in 0..n {
+                acc[i] += src[i];
+            }
+        }
+        if gradient {
+            let (head, tail) = self.g.split_at_mut((b + 1) * n);
+            let acc = &mut head[b * n..];
+            for j in 1..a {
+                let src = &tail[(j - 1) * n..j * n];
+                for i in 0..n {
+                    acc[i] += src[i];
+                }
+            }
+        }
+    }
+
+    /// Weighted colour and largest-child part of levels b..b+a into level b.
+    fn blend_attributes(&mut self, b: usize, a: usize, weight: impl Fn(f32) -> f32) {
+        let n = self.n;
+        let (w, wc) = (&mut self.w[..n], &mut self.wc[..n]);
+        w.fill(0.0);
+        wc.fill(Vec3A::ZERO);
+        for j in 0..a {
+            let o = (b + j) * n;
+            for i in 0..n {
+                let wt = weight(self.f[o + i]);
+                w[i] += wt;
+                wc[i] += self.c[o + i] * wt;
+            }
+        }
+        for i in 0..n {
+            let mut best = self.f[b * n + i];
+            let mut part = self.part[b * n + i];
+            for j in 1..a {
+                let fj = self.f[(b + j) * n + i];
+                if fj > best {
+                    best = fj;
+                    part = self.part[(b + j) * n + i];
+                }
+            }
+            self.part[b * n + i] = part;
+            if w[i] > 0.0 {
+                self.c[b * n + i] = wc[i] / w[i];
+            }
+        }
+    }
+}
+
+fn grow<T: Copy>(v: &mut Vec<T>, n: usize, fill: T) {
+    if v.len() < n {
+        v.resize(n, fill);
+    }
+}
+
+impl Model {
+    /// The field at `p` (allocates scratch; use an [`Evaluator`] in loops).
+    pub fn field(&self, p: Vec3A) -> f32 {
+        Evaluator::new().eval_point(self, self.program(), p, Want::FIELD).field
+    }
+
+    /// Field, gradient, colour and part at `p`.
+    pub fn sample(&self, p: Vec3A) -> Sample {
+        Evaluator::new().eval_point(self, self.program(), p, Want::ALL)
+    }
+}

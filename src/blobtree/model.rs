@@ -1,0 +1,567 @@
+//! The compiled model: primitives with their inverse transforms, warp spaces, and the full
+//! program, built once from a [`Node`] tree.
+//!
+//! Affine transforms are folded into the primitives below them (each primitive stores the
+//! map from its space to its own frame); each warp opens a new *space* whose points are
+//! computed once per query from its parent space. So evaluation never walks the tree: it runs
+//! the program's instruction list (see [`super::program`]).
+
+use glam::{Affine3A, DAffine3, DMat3, DVec3, Mat3A, Vec3A};
+
+use super::falloff::Falloff;
+use super::interval::{Aabb, rounding_margin};
+use super::node::{Node, Skeleton};
+use super::program::{Instr, Op, Program};
+use super::skeleton::Shape;
+use super::warp::Warp;
+
+/// The largest tree [`Model::compile`] accepts.
+pub const MAX_NODES: usize = 4_000_000;
+
+/// Why a tree could not be compiled.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CompileError {
+    /// More than [`MAX_NODES`] nodes.
+    #[error("the model has {0} nodes, more than the limit of {MAX_NODES}")]
+    TooLarge(usize),
+    /// A structural rule is broken (an operator without children).
+    #[error("{0}")]
+    Invalid(#[from] super::node::Invalid),
+    /// More than 65535 warps in one model.
+    #[error("the model has more than 65535 warps")]
+    TooManyWarps,
+}
+
+/// A compiled primitive.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Prim {
+    /// The space its points come from (0 = world).
+    pub space: u32,
+    /// Space coordinates → the primitive's frame.
+    pub to_local: Affine3A,
+    /// The transpose of `to_local`'s linear part (pulls local gradients back).
+    pub grad_back: Mat3A,
+    /// The skeleton in the local frame.
+    pub shape: Shape,
+    /// Radius of influence R.
+    pub r: f32,
+    /// 1/R².
+    pub inv_r2: f32,
+    /// Field multiplier.
+    pub strength: f32,
+    /// Fall-off filter.
+    pub falloff: Falloff,
+    /// Linear RGB colour.
+    pub color: Vec3A,
+    /// Part id.
+    pub part: i32,
+    /// ‖∂(local point)/∂(world point)‖₂ bound over the support (affine and warp chain).
+    pub chain_norm: f32,
+    /// Local-frame rounding scale (for interval margins).
+    pub scale: f32,
+}
+
+/// A warp space: points are `warp⁻¹(pre(parent point))`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Space {
+    /// Parent space (0 = world; world's own parent is 0).
+    pub parent: u32,
+    /// Parent coordinates → the warp's input frame.
+    pub pre: Affine3A,
+    /// The warp.
+    pub warp: Warp,
+    /// The union of the supports of the primitives inside, in this space's coordinates.
+    pub inner_support: Aabb,
+}
+
+/// A compiled BlobTree: immutable, shareable between threads.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub(crate) prims: Vec<Prim>,
+    pub(crate) spaces: Vec<Space>,
+    program: Program,
+    node_count: usize,
+}
+
+struct Ctx {
+    space: u32,
+    /// Current space → current frame (f64 while composing).
+    to_local: DAffine3,
+}
+
+struct Builder {
+    prims: Vec<Prim>,
+    spaces: Vec<Space>,
+    /// Each space's map back to world for support boxes: (pre⁻¹ in f64, as f32 affine).
+    space_up: Vec<Affine3A>,
+    instrs: Vec<Instr>,
+    groups: Vec<u32>,
+}
+
+impl Model {
+    /// Compiles a tree. Fails only for trees over [`MAX_NODES`] nodes, operators without
+    /// children, or more than 65535 warps; everything else is guaranteed by the node types.
+    pub fn compile(root: &Node) -> Result<Model, CompileError> {
+        let n = root.count();
+        if n > MAX_NODES {
+            return Err(CompileError::TooLarge(n));
+        }
+        root.check_structure()?;
+        let mut b = Builder {
+            prims: Vec::new(),
+            spaces: vec![Space {
+                parent: 0,
+                pre: Affine3A::IDENTITY,
+                warp: Warp::Twist { k: 0.0 },
+                inner_support: Aabb::EVERYTHING,
+            }],
+            space_up: vec![Affine3A::IDENTITY],
+            instrs: Vec::new(),
+            groups: Vec::new(),
+        };
+        b.node(
+            root,
+            &Ctx {
+                space: 0,
+                to_local: DAffine3::IDENTITY,
+            },
+        )?;
+        if b.spaces.len() > u16::MAX as usize {
+            return Err(CompileError::TooManyWarps);
+        }
+        b.finish_lipschitz();
+        let mut model = Model {
+            prims: b.prims,
+            spaces: b.spaces,
+            program: Program::default(),
+            node_count: n,
+        };
+        let mut program = Program {
+            instrs: b.instrs,
+            spaces: Vec::new(),
+            groups: b.groups,
+            max_stack: 0,
+        };
+        program.finish(&model);
+        model.program = program;
+        Ok(model)
+    }
+
+    /// The full program (the whole tree).
+    pub fn program(&self) -> &Program {
+        &self.program
+    }
+
+    /// Number of primitives.
+    pub fn primitive_count(&self) -> usize {
+        self.prims.len()
+    }
+
+    /// Number of nodes of the source tree (transforms and warps included).
+    pub fn node_count(&self) -> usize {
+        self.node_count
+    }
+
+    /// The compiled primitives.
+    pub fn prims(&self) -> &[Prim] {
+        &self.prims
+    }
+
+    /// The warp spaces (index 0 is world space).
+    pub fn spaces(&self) -> &[Space] {
+        &self.spaces
+    }
+
+    /// The support box of the whole model: its field is 0 outside.
+    pub fn support(&self) -> Aabb {
+        self.program.support()
+    }
+
+    /// The global Lipschitz constant of the whole model's field (may be infinite).
+    pub fn lipschitz(&self) -> f32 {
+        self.program.instrs.last().map_or(0.0, |i| i.lipschitz)
+    }
+
+    /// The first primitive (or constant's primitive) in the subtree of instruction `idx`.
+    pub(crate) fn first_prim_of(&self, p: &Program, idx: usize) -> u32 {
+        let mut need = 1i64;
+        let mut j = idx as i64;
+        let mut first = None;
+        while j >= 0 {
+            let ins = &p.instrs[j as usize];
+            match ins.op {
+                Op::Prim { prim, .. } => first = Some(prim),
+                Op::Const { attr_prim, .. } => first = Some(attr_prim),
+                _ => {}
+            }
+            need += ins.arity as i64 - 1;
+            if need == 0 {
+                break;
+            }
+            j -= 1;
+        }
+        first.unwrap_or(0)
+    }
+}
+
+impl Builder {
+    fn node(&mut self, n: &Node, ctx: &Ctx) -> Result<(), CompileError> {
+        match n {
+            Node::Primitive {
+                skeleton,
+                radius,
+                strength,
+                falloff,
+                color,
+                part,
+            } => self.primitive(skeleton, radius.get(), strength.get(), *falloff, color.get(), *part, ctx),
+            Node::Union { children } => self.nary(Op::Union, children, ctx),
+            Node::Intersection { children } => self.nary(Op::Intersection, children, ctx),
+            Node::Difference { children } => self.nary(Op::Difference, children, ctx),
+            Node::Blend { children } => self.nary(Op::Sum, children, ctx),
+            Node::SuperBlend { n, children } => {
+                let nv = n.get();
+                let int_n = if nv.fract() == 0.0 { nv as u32 } else { 0 };
+                self.nary(
+                    Op::Ricci {
+                        n: nv as f32,
+                        int_n,
+                    },
+                    children,
+                    ctx,
+                )
+            }
+            Node::Controlled(c) => {
+                // Normalise: sorted, deduplicated members; children in no group form their own.
+                let m = c.children().len();
+                let mut covered = vec![false; m];
+                let mut groups: Vec<Vec<u32>> = Vec::new();
+                for g in c.groups() {
+                    let mut g: Vec<u32> = g.iter().map(|&i| i as u32).collect();
+                    g.sort_unstable();
+                    g.dedup();
+                    for &i in &g {
+                        covered[i as usize] = true;
+                    }
+                    groups.push(g);
+                }
+                for (i, cov) in covered.iter().enumerate() {
+                    if !cov {
+                        groups.push(vec![i as u32]);
+                    }
+                }
+                let start = self.groups.len() as u32;
+                for g in &groups {
+                    self.groups.push(g.len() as u32);
+                    self.groups.extend_from_slice(g);
+                }
+                self.nary(
+                    Op::Control {
+                        start,
+                        count: groups.len() as u32,
+                    },
+                    c.children(),
+                    ctx,
+                )
+            }
+            Node::Translate { offset, child } => {
+                self.affine(DAffine3::from_translation(offset.dvec()), child, ctx)
+            }
+            Node::Scale { factors, child } => {
+                self.affine(DAffine3::from_scale(DVec3::from_array(factors.0)), child, ctx)
+            }
+            Node::Rotate { degrees, axis, child } => self.affine(
+                DAffine3::from_axis_angle(axis.unit(), degrees.get().to_radians()),
+                child,
+                ctx,
+            ),
+            Node::Transform { matrix, child } => self.affine(matrix.affine(), child, ctx),
+            Node::Twist {
+                degrees_per_unit,
+                child,
+            } => {
+                let k = degrees_per_unit.get().to_radians();
+                let w = (k != 0.0).then_some(Warp::Twist { k: k as f32 });
+                self.warp(w, child, ctx)
+            }
+            Node::Taper { x, z, child } => {
+                let w = (x.get() != 0.0 || z.get() != 0.0).then_some(Warp::Taper {
+                    ax: x.get() as f32,
+                    az: z.get() as f32,
+                });
+                self.warp(w, child, ctx)
+            }
+            Node::Bend {
+                degrees,
+                distance,
+                child,
+            } => self.warp(Warp::bend(degrees.get(), distance.get()), child, ctx),
+        }
+    }
+
+    fn affine(&mut self, forward: DAffine3, child: &Node, ctx: &Ctx) -> Result<(), CompileError> {
+        let c = Ctx {
+            space: ctx.space,
+            to_local: forward.inverse() * ctx.to_local,
+        };
+        self.node(child, &c)
+    }
+
+    fn warp(&mut self, w: Option<Warp>, child: &Node, ctx: &Ctx) -> Result<(), CompileError> {
+        let Some(warp) = w else {
+            return self.node(child, ctx);
+        };
+        let id = self.spaces.len() as u32;
+        self.spaces.push(Space {
+            parent: ctx.space,
+            pre: to_f32(&ctx.to_local),
+            warp,
+            inner_support: Aabb::EMPTY,
+        });
+        self.space_up.push(to_f32(&ctx.to_local.inverse()));
+        self.node(
+            child,
+            &Ctx {
+                space: id,
+                to_local: DAffine3::IDENTITY,
+            },
+        )
+    }
+
+    fn nary(&mut self, op: Op, children: &[Node], ctx: &Ctx) -> Result<(), CompileError> {
+        let first = self.instrs.len();
+        let mut kids = Vec::with_capacity(children.len());
+        for c in children {
+            self.node(c, ctx)?;
+            kids.push(self.instrs.len() - 1);
+        }
+        let _ = first;
+        let boxes: Vec<Aabb> = kids.iter().map(|&k| self.instrs[k].support).collect();
+        let support = match op {
+            Op::Intersection => boxes.iter().fold(Aabb::EVERYTHING, |a, b| a.intersection(b)),
+            Op::Difference => boxes[0],
+            _ => boxes.iter().fold(Aabb::EMPTY, |a, b| a.union(b)),
+        };
+        self.instrs.push(Instr {
+            op,
+            arity: children.len() as u32,
+            support,
+            lipschitz: 0.0,
+        });
+        Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn primitive(
+        &mut self,
+        skeleton: &Skeleton,
+        radius: f64,
+        strength: f64,
+        falloff: Falloff,
+        color: [f64; 3],
+        part: i32,
+        ctx: &Ctx,
+    ) -> Result<(), CompileError> {
+        let v = |x: &super::node::Vector| Vec3A::from(x.dvec().as_vec3());
+        let (shape, visible) = match skeleton {
+            Skeleton::Point { center } => (Shape::Point { c: v(center) }, radius),
+            Skeleton::Segment { a, b } => {
+                let ab = v(b) - v(a);
+                let l2 = ab.length_squared();
+                (
+                    Shape::Segment {
+                        a: v(a),
+                        ab,
+                        inv_len2: if l2 > 0.0 { 1.0 / l2 } else { 0.0 },
+                    },
+                    radius,
+                )
+            }
+            Skeleton::TaperedSegment { a, b, end_radius } => (
+                Shape::round_cone(v(a), v(b), radius as f32, end_radius.get() as f32),
+                radius.max(end_radius.get()),
+            ),
+            Skeleton::Cone {
+                base,
+                apex,
+                base_radius,
+            } => {
+                let axis = apex.dvec() - base.dvec();
+                let h = axis.length();
+                let br = base_radius.get();
+                if h == 0.0 {
+                    (
+                        Shape::Disc {
+                            c: v(base),
+                            n: Vec3A::Y,
+                            rho: br as f32,
+                        },
+                        radius,
+                    )
+                } else {
+                    (
+                        Shape::Cone {
+                            base: v(base),
+                            axis: Vec3A::from((axis / h).as_vec3()),
+                            h: h as f32,
+                            b: br as f32,
+                            slant: (br * br + h * h).sqrt() as f32,
+                        },
+                        radius,
+                    )
+                }
+            }
+            Skeleton::Circle {
+                center,
+                normal,
+                ring_radius,
+            } => (
+                Shape::Circle {
+                    c: v(center),
+                    n: Vec3A::from(normal.unit().as_vec3()),
+                    rho: ring_radius.get() as f32,
+                },
+                radius,
+            ),
+            Skeleton::Disc {
+                center,
+                normal,
+                disc_radius,
+            } => (
+                Shape::Disc {
+                    c: v(center),
+                    n: Vec3A::from(normal.unit().as_vec3()),
+                    rho: disc_radius.get() as f32,
+                },
+                radius,
+            ),
+        };
+        let r = visible / falloff.iso_u();
+        let to_local = to_f32(&ctx.to_local);
+        let local_support = shape.reach_box(r as f32 * (1.0 + 1e-6));
+        let scale = local_support.min.abs().max(local_support.max.abs()).max_element();
+        // Up to the primitive's space, then up the warp chain to world.
+        let inv = to_f32(&ctx.to_local.inverse());
+        let mut support = local_support.transformed(&inv);
+        let mut s = ctx.space;
+        while s != 0 {
+            let sp = &mut self.spaces[s as usize];
+            sp.inner_support = sp.inner_support.union(&support);
+            support = sp.warp.forward_box(&support).transformed(&self.space_up[s as usize]);
+            s = sp.parent;
+        }
+        let lin = ctx.to_local.matrix3;
+        let prim = Prim {
+            space: ctx.space,
+            to_local,
+            grad_back: Mat3A::from(lin.transpose().as_mat3()),
+            shape,
+            r: r as f32,
+            inv_r2: (1.0 / (r * r)) as f32,
+            strength: strength as f32,
+            falloff,
+            color: Vec3A::from(DVec3::from_array(color).as_vec3()),
+            part,
+            chain_norm: spectral_norm(&lin) as f32 * (1.0 + 1e-6),
+            scale: scale.max(1.0),
+        };
+        self.prims.push(prim);
+        let lip = (strength * falloff.max_slope() / r) as f32 * self.prims.last().map_or(1.0, |p| p.chain_norm);
+        self.instrs.push(Instr {
+            op: Op::Prim {
+                prim: self.prims.len() as u32 - 1,
+                slot: 0,
+            },
+            arity: 0,
+            support: support.dilate(rounding_margin(support.min.abs().max(support.max.abs()).max_element())),
+            lipschitz: lip,
+        });
+        Ok(())
+    }
+
+    /// Folds the warp chains into each primitive's `chain_norm` and Lipschitz constant, then
+    /// propagates the constants up the program (MATH.md §4.2).
+    fn finish_lipschitz(&mut self) {
+        // Per space: ‖pre‖ · sup ‖J_{D⁻¹}‖ over the space's inner support, times its parent's.
+        let mut factor = vec![1.0f32; self.spaces.len()];
+        for s in 1..self.spaces.len() {
+            let sp = &self.spaces[s];
+            let pre = glam::Mat3::from(sp.pre.matrix3).as_dmat3();
+            let f = spectral_norm(&pre) as f32 * (1.0 + 1e-6) * sp.warp.inverse_jacobian_bound(&sp.inner_support);
+            factor[s] = f * factor[sp.parent as usize];
+        }
+        for p in &mut self.prims {
+            p.chain_norm *= factor[p.space as usize];
+        }
+        let mut stack: Vec<f32> = Vec::new();
+        for ins in &mut self.instrs {
+            let a = ins.arity as usize;
+            let base = stack.len() - a;
+            let kids = &stack[base..];
+            let l = match ins.op {
+                Op::Prim { prim, .. } => {
+                    let p = &self.prims[prim as usize];
+                    (p.strength as f64 * p.falloff.max_slope() / p.r as f64) as f32 * p.chain_norm
+                }
+                Op::Const { .. } => 0.0,
+                Op::Sum => kids.iter().sum(),
+                Op::Ricci { n, .. } => kids.iter().map(|l| l.powf(n)).sum::<f32>().powf(1.0 / n) * (1.0 + 1e-6),
+                Op::Union | Op::Intersection | Op::Difference => kids.iter().copied().fold(0.0, f32::max),
+                Op::Control { start, count } => {
+                    let mut best = 0.0f32;
+                    let mut w = start as usize;
+                    for _ in 0..count {
+                        let n = self.groups[w] as usize;
+                        let s: f32 = self.groups[w + 1..w + 1 + n].iter().map(|&i| kids[i as usize]).sum();
+                        best = best.max(s);
+                        w += 1 + n;
+                    }
+                    best
+                }
+            };
+            let l = l * (1.0 + 1e-6);
+            stack.truncate(base);
+            stack.push(l);
+            ins.lipschitz = l;
+        }
+    }
+}
+
+fn to_f32(a: &DAffine3) -> Affine3A {
+    Affine3A::from_mat3_translation(a.matrix3.as_mat3(), a.translation.as_vec3())
+}
+
+/// The largest singular value of a 3×3 matrix (√ of the largest eigenvalue of MᵀM).
+pub(crate) fn spectral_norm(m: &DMat3) -> f64 {
+    let a = m.transpose() * *m;
+    // Eigenvalues of a symmetric 3×3 matrix (trigonometric method).
+    let p1 = a.x_axis.y.powi(2) + a.x_axis.z.powi(2) + a.y_axis.z.powi(2);
+    let tr = a.x_axis.x + a.y_axis.y + a.z_axis.z;
+    if p1 <= 1e-300 {
+        return a.x_axis.x.max(a.y_axis.y).max(a.z_axis.z).max(0.0).sqrt();
+    }
+    let q = tr / 3.0;
+    let p2 = (a.x_axis.x - q).powi(2) + (a.y_axis.y - q).powi(2) + (a.z_axis.z - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    let b = (a - DMat3::from_diagonal(DVec3::splat(q))) * (1.0 / p);
+    let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let largest = q + 2.0 * p * phi.cos();
+    largest.max(0.0).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spectral_norm_of_known_matrices() {
+        let d = DMat3::from_diagonal(DVec3::new(0.5, 3.0, -2.0));
+        assert!((spectral_norm(&d) - 3.0).abs() < 1e-12);
+        let r = DMat3::from_axis_angle(DVec3::new(1.0, 2.0, 2.0).normalize(), 0.9);
+        assert!((spectral_norm(&(r * 2.5)) - 2.5).abs() < 1e-9);
+        // Shear [[1, 1], [0, 1]] has norm the golden ratio.
+        let s = DMat3::from_cols(DVec3::X, DVec3::new(1.0, 1.0, 0.0), DVec3::Z);
+        assert!((spectral_norm(&s) - (1.0 + 5f64.sqrt()) / 2.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,819 @@
+//! The BlobTree as users build it: a tree of [`Node`]s, serialisable as a RON scene.
+//!
+//! Every number that must satisfy a rule is held in a validating type ([`Radius`],
+//! [`Positive`], [`Finite`], [`Vector`], [`Direction`]), so a tree that exists is valid: the
+//! scene reader reports a violated rule with the line and column where the number stands.
+//! Angles are in degrees, as in the chapter. Colours are linear RGB in [0, 1].
+
+use serde::{Deserialize, Serialize};
+
+use super::falloff::Falloff;
+
+/// Why a number or a node was refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct Invalid(pub String);
+
+fn check_finite(v: f64, what: &str) -> Result<f64, Invalid> {
+    if v.is_finite() && v.abs() <= 1e9 {
+        Ok(v)
+    } else {
+        Err(Invalid(format!(
+            "{what} must be a finite number of magnitude at most 1e9, got {v}"
+        )))
+    }
+}
+
+macro_rules! validated_scalar {
+    ($(#[$doc:meta])* $name:ident, $check:expr) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, PartialOrd, Serialize, Deserialize)]
+        #[serde(try_from = "f64", into = "f64")]
+        pub struct $name(f64);
+
+        impl TryFrom<f64> for $name {
+            type Error = Invalid;
+            fn try_from(v: f64) -> Result<Self, Invalid> {
+                let check: fn(f64) -> Result<f64, Invalid> = $check;
+                check(v).map($name)
+            }
+        }
+
+        impl From<$name> for f64 {
+            fn from(v: $name) -> f64 {
+                v.0
+            }
+        }
+
+        impl $name {
+            /// The value.
+            pub fn get(self) -> f64 {
+                self.0
+            }
+        }
+    };
+}
+
+validated_scalar!(
+    /// A finite number.
+    Finite,
+    |v| check_finite(v, "a number")
+);
+validated_scalar!(
+    /// A finite number > 0 (radii, strengths, distances).
+    Positive,
+    |v| {
+        let v = check_finite(v, "a positive number")?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(Invalid(format!("expected a number > 0, got {v}")))
+        }
+    }
+);
+validated_scalar!(
+    /// A visible radius: finite, > 0.
+    Radius,
+    |v| {
+        let v = check_finite(v, "a radius")?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(Invalid(format!("a radius must be > 0, got {v}")))
+        }
+    }
+);
+validated_scalar!(
+    /// A finite number ≥ 0 (taper amounts, disc radii).
+    NonNegative,
+    |v| {
+        let v = check_finite(v, "a non-negative number")?;
+        if v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(Invalid(format!("expected a number >= 0, got {v}")))
+        }
+    }
+);
+validated_scalar!(
+    /// A super-elliptic blend exponent: finite, ≥ 1 (below 1 the blend has no Lipschitz bound).
+    Exponent,
+    |v| {
+        let v = check_finite(v, "a blend exponent")?;
+        if (1.0..=64.0).contains(&v) {
+            Ok(v)
+        } else {
+            Err(Invalid(format!(
+                "a super-elliptic blend exponent must be in [1, 64], got {v}"
+            )))
+        }
+    }
+);
+validated_scalar!(
+    /// A bend angle in degrees, in [−180, 180] (the inverse bend is single-valued there).
+    BendAngle,
+    |v| {
+        let v = check_finite(v, "a bend angle")?;
+        if v.abs() <= 180.0 {
+            Ok(v)
+        } else {
+            Err(Invalid(format!(
+                "a bend angle must be within [-180, 180] degrees, got {v}"
+            )))
+        }
+    }
+);
+
+/// A point or vector with finite coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "[f64; 3]", into = "[f64; 3]")]
+pub struct Vector(pub(crate) [f64; 3]);
+
+impl TryFrom<[f64; 3]> for Vector {
+    type Error = Invalid;
+    fn try_from(v: [f64; 3]) -> Result<Self, Invalid> {
+        for c in v {
+            check_finite(c, "a coordinate")?;
+        }
+        Ok(Vector(v))
+    }
+}
+
+impl From<Vector> for [f64; 3] {
+    fn from(v: Vector) -> [f64; 3] {
+        v.0
+    }
+}
+
+impl Vector {
+    /// The coordinates.
+    pub fn get(self) -> [f64; 3] {
+        self.0
+    }
+    pub(crate) fn dvec(self) -> glam::DVec3 {
+        glam::DVec3::from_array(self.0)
+    }
+}
+
+/// A direction: finite, not zero (it is normalised where used).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "[f64; 3]", into = "[f64; 3]")]
+pub struct Direction(pub(crate) [f64; 3]);
+
+impl TryFrom<[f64; 3]> for Direction {
+    type Error = Invalid;
+    fn try_from(v: [f64; 3]) -> Result<Self, Invalid> {
+        let Vector(v) = Vector::try_from(v)?;
+        let l = glam::DVec3::from_array(v).length();
+        if l > 1e-12 {
+            Ok(Direction(v))
+        } else {
+            Err(Invalid(format!("a direction must not be zero, got {v:?}")))
+        }
+    }
+}
+
+impl From<Direction> for [f64; 3] {
+    fn from(v: Direction) -> [f64; 3] {
+        v.0
+    }
+}
+
+impl Direction {
+    /// The unit vector.
+    pub fn unit(self) -> glam::DVec3 {
+        glam::DVec3::from_array(self.0).normalize()
+    }
+}
+
+/// Per-axis scale factors: finite, none smaller than 1e-9 in magnitude.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "[f64; 3]", into = "[f64; 3]")]
+pub struct ScaleFactors(pub(crate) [f64; 3]);
+
+impl TryFrom<[f64; 3]> for ScaleFactors {
+    type Error = Invalid;
+    fn try_from(v: [f64; 3]) -> Result<Self, Invalid> {
+        let Vector(v) = Vector::try_from(v)?;
+        if v.iter().all(|c| c.abs() >= 1e-9) {
+            Ok(ScaleFactors(v))
+        } else {
+            Err(Invalid(format!("scale factors must not be zero, got {v:?}")))
+        }
+    }
+}
+
+impl From<ScaleFactors> for [f64; 3] {
+    fn from(v: ScaleFactors) -> [f64; 3] {
+        v.0
+    }
+}
+
+/// An invertible affine map given as 3 rows of 4 (the last column is the translation).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "[[f64; 4]; 3]", into = "[[f64; 4]; 3]")]
+pub struct Matrix(pub(crate) [[f64; 4]; 3]);
+
+impl TryFrom<[[f64; 4]; 3]> for Matrix {
+    type Error = Invalid;
+    fn try_from(m: [[f64; 4]; 3]) -> Result<Self, Invalid> {
+        for row in m {
+            for c in row {
+                check_finite(c, "a matrix entry")?;
+            }
+        }
+        let a = Matrix(m).affine();
+        let det = a.matrix3.determinant();
+        let scale = a.matrix3.x_axis.length() * a.matrix3.y_axis.length() * a.matrix3.z_axis.length();
+        if det.abs() > 1e-12 * scale.max(1e-300) && det.abs() > 1e-27 {
+            Ok(Matrix(m))
+        } else {
+            Err(Invalid(format!(
+                "a transform matrix must be invertible, its determinant is {det}"
+            )))
+        }
+    }
+}
+
+impl From<Matrix> for [[f64; 4]; 3] {
+    fn from(v: Matrix) -> [[f64; 4]; 3] {
+        v.0
+    }
+}
+
+impl Matrix {
+    /// The map as a glam affine transform.
+    pub fn affine(&self) -> glam::DAffine3 {
+        let m = &self.0;
+        glam::DAffine3::from_cols(
+            glam::DVec3::new(m[0][0], m[1][0], m[2][0]),
+            glam::DVec3::new(m[0][1], m[1][1], m[2][1]),
+            glam::DVec3::new(m[0][2], m[1][2], m[2][2]),
+            glam::DVec3::new(m[0][3], m[1][3], m[2][3]),
+        )
+    }
+}
+
+/// A linear RGB colour, each channel in [0, 1].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "[f64; 3]", into = "[f64; 3]")]
+pub struct Color(pub(crate) [f64; 3]);
+
+impl TryFrom<[f64; 3]> for Color {
+    type Error = Invalid;
+    fn try_from(v: [f64; 3]) -> Result<Self, Invalid> {
+        if v.iter().all(|c| (0.0..=1.0).contains(c)) {
+            Ok(Color(v))
+        } else {
+            Err(Invalid(format!(
+                "colour channels must be in [0, 1] (linear RGB), got {v:?}"
+            )))
+        }
+    }
+}
+
+impl From<Color> for [f64; 3] {
+    fn from(v: Color) -> [f64; 3] {
+        v.0
+    }
+}
+
+impl Color {
+    /// The default material colour, a light grey.
+    pub const GREY: Color = Color([0.8, 0.8, 0.8]);
+    /// The channels.
+    pub fn get(self) -> [f64; 3] {
+        self.0
+    }
+}
+
+impl Default for Color {
+    fn default() -> Self {
+        Color::GREY
+    }
+}
+
+/// The skeleton of a primitive, in the primitive's own frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Skeleton {
+    /// A point.
+    Point {
+        /// The point.
+        center: Vector,
+    },
+    /// A line segment from `a` to `b` (a cylinder with hemispherical caps).
+    Segment {
+        /// Start.
+        a: Vector,
+        /// End.
+        b: Vector,
+    },
+    /// A tapered line: the visible radius varies linearly from the primitive's `radius` at `a`
+    /// to `end_radius` at `b`. Reading 1 of MATH.md §1.3: the surface is exactly the convex
+    /// hull of the two end spheres (a round cone), the field a fall-off of its distance.
+    TaperedSegment {
+        /// Start (visible radius = the primitive's radius).
+        a: Vector,
+        /// End.
+        b: Vector,
+        /// Visible radius at `b`.
+        end_radius: Radius,
+    },
+    /// A solid circular cone (the chapter's B_cone: a disc and a height): base disc of radius
+    /// `base_radius` centred at `base`, perpendicular to the axis, tip at `apex`.
+    Cone {
+        /// Centre of the base disc.
+        base: Vector,
+        /// The tip.
+        apex: Vector,
+        /// Radius of the base disc (0 makes the cone a segment).
+        base_radius: NonNegative,
+    },
+    /// A circle (a ring; its surface is a torus).
+    Circle {
+        /// Centre.
+        center: Vector,
+        /// Normal of the circle's plane.
+        normal: Direction,
+        /// Radius of the ring.
+        ring_radius: Positive,
+    },
+    /// A flat disc.
+    Disc {
+        /// Centre.
+        center: Vector,
+        /// Normal of the disc's plane.
+        normal: Direction,
+        /// Radius of the disc.
+        disc_radius: Positive,
+    },
+}
+
+/// Controlled blending f_control(groups)(children): MATH.md §2.5.
+///
+/// The rule: f = max_k Σ_{i ∈ G_k} f_i, the union of the group sums; a child listed in no
+/// group forms a group of its own. Indices are 0-based (the chapter counts from 1). This is
+/// continuous everywhere; each child blends smoothly with the children it shares a group with
+/// and only unions with the others.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ControlledRaw")]
+pub struct Controlled {
+    /// The blend groups, each a set of indices into `children`.
+    pub(crate) groups: Vec<Vec<usize>>,
+    /// The children.
+    pub(crate) children: Vec<Node>,
+}
+
+#[derive(Deserialize)]
+struct ControlledRaw {
+    groups: Vec<Vec<usize>>,
+    children: Vec<Node>,
+}
+
+impl TryFrom<ControlledRaw> for Controlled {
+    type Error = Invalid;
+    fn try_from(r: ControlledRaw) -> Result<Self, Invalid> {
+        Controlled::new(r.groups, r.children)
+    }
+}
+
+impl Controlled {
+    /// A controlled blend; fails if a group is empty or names a child that does not exist.
+    pub fn new(groups: Vec<Vec<usize>>, children: Vec<Node>) -> Result<Controlled, Invalid> {
+        if children.is_empty() {
+            return Err(Invalid("a controlled blend needs at least one child".into()));
+        }
+        for (k, g) in groups.iter().enumerate() {
+            if g.is_empty() {
+                return Err(Invalid(format!("blend group {k} is empty")));
+            }
+            if let Some(&i) = g.iter().find(|&&i| i >= children.len()) {
+                return Err(Invalid(format!(
+                    "blend group {k} names child {i}, but there are only {} children (indices are 0-based)",
+                    children.len()
+                )));
+            }
+        }
+        Ok(Controlled { groups, children })
+    }
+
+    /// The blend groups.
+    pub fn groups(&self) -> &[Vec<usize>] {
+        &self.groups
+    }
+
+    /// The children.
+    pub fn children(&self) -> &[Node] {
+        &self.children
+    }
+}
+
+/// The number of children an n-ary operator may have at the most.
+pub const MAX_CHILDREN: usize = 1 << 20;
+
+/// A BlobTree node. Leaves are primitives; the rest are operators.
+///
+/// Fields that are optional in a scene file have the defaults shown. Transforms and warps map
+/// the *shape*: `Translate { offset }` moves the child by `offset`; evaluation applies the
+/// inverse map to the query point (MATH.md §2.7).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Node {
+    /// A skeletal primitive.
+    Primitive {
+        /// Its skeleton.
+        skeleton: Skeleton,
+        /// Visible radius r: a lone primitive's surface lies at distance r from the skeleton
+        /// (at strength 1). R = r / u_iso is its radius of influence.
+        radius: Radius,
+        /// Multiplies the field (default 1).
+        #[serde(default = "one", skip_serializing_if = "is_one")]
+        strength: Positive,
+        /// The fall-off filter (default Wyvill).
+        #[serde(default, skip_serializing_if = "is_default")]
+        falloff: Falloff,
+        /// Linear RGB colour (default light grey).
+        #[serde(default, skip_serializing_if = "is_default")]
+        color: Color,
+        /// Part id (default 0): which part of a model the primitive belongs to.
+        #[serde(default, skip_serializing_if = "is_default")]
+        part: i32,
+    },
+    /// Union ∪: max of the children.
+    Union {
+        /// At least one child.
+        children: Vec<Node>,
+    },
+    /// Intersection ∩: min of the children.
+    Intersection {
+        /// At least one child.
+        children: Vec<Node>,
+    },
+    /// Difference: the first child minus all the others, min(f₀, 1 − max_{j≥1} f_j).
+    Difference {
+        /// At least one child; the first is the base.
+        children: Vec<Node>,
+    },
+    /// Blend Σ: the sum of the children.
+    Blend {
+        /// At least one child.
+        children: Vec<Node>,
+    },
+    /// Super-elliptic (Ricci) blend ⊕n: (Σ f_i^n)^(1/n).
+    SuperBlend {
+        /// The exponent n ≥ 1 (n = 1 is the sum, large n approaches the union).
+        n: Exponent,
+        /// At least one child.
+        children: Vec<Node>,
+    },
+    /// Controlled blend by groups.
+    Controlled(Controlled),
+    /// Translation.
+    Translate {
+        /// The offset.
+        offset: Vector,
+        /// The child.
+        child: Box<Node>,
+    },
+    /// Non-uniform scale about the origin.
+    Scale {
+        /// Per-axis factors.
+        factors: ScaleFactors,
+        /// The child.
+        child: Box<Node>,
+    },
+    /// Rotation by `degrees` about `axis` through the origin (right-hand rule).
+    Rotate {
+        /// Angle in degrees.
+        degrees: Finite,
+        /// Axis direction.
+        axis: Direction,
+        /// The child.
+        child: Box<Node>,
+    },
+    /// A general invertible affine transform.
+    Transform {
+        /// 3 rows of 4: x' = M·x + t.
+        matrix: Matrix,
+        /// The child.
+        child: Box<Node>,
+    },
+    /// Twist about the y-axis: the cross-section at height y turns by `degrees_per_unit`·y.
+    Twist {
+        /// Twist rate, degrees per unit of y.
+        degrees_per_unit: Finite,
+        /// The child.
+        child: Box<Node>,
+    },
+    /// Taper along +y: the cross-section at height y ≥ 0 is scaled by 1/(1 + x·y) along x and
+    /// 1/(1 + z·y) along z, so the shape narrows toward +y (never flares); y < 0 is unchanged.
+    /// These are the chapter's taperX / taperZ amounts.
+    Taper {
+        /// Amount along x (taperX).
+        x: NonNegative,
+        /// Amount along z (taperZ).
+        z: NonNegative,
+        /// The child.
+        child: Box<Node>,
+    },
+    /// Bend by `degrees` about the z-axis over `distance` units along +x (Barr's bend, MATH.md
+    /// §2.7, relabelled): the part x ∈ [0, distance] curls toward +y (for positive angles) about
+    /// an axis parallel to z at y = 1/k, k = angle/distance; x < 0 stays, x > distance continues
+    /// rigidly along the bent tangent.
+    Bend {
+        /// Total bend angle in degrees.
+        degrees: BendAngle,
+        /// Length of the bent region.
+        distance: Positive,
+        /// The child.
+        child: Box<Node>,
+    },
+}
+
+fn one() -> Positive {
+    Positive(1.0)
+}
+fn is_one(v: &Positive) -> bool {
+    v.0 == 1.0
+}
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
+}
+
+/// Builders: the Rust API for models. They panic only on programmer error in constants
+/// (a zero radius literal); scene files go through validation instead.
+impl Node {
+    fn prim(skeleton: Skeleton, radius: f64) -> Node {
+        Node::Primitive {
+            skeleton,
+            radius: Radius::try_from(radius).expect("radius"),
+            strength: Positive(1.0),
+            falloff: Falloff::Wyvill,
+            color: Color::GREY,
+            part: 0,
+        }
+    }
+
+    /// A point primitive at `center` with visible radius `radius`.
+    pub fn point(center: [f64; 3], radius: f64) -> Node {
+        Node::prim(
+            Skeleton::Point {
+                center: vector(center),
+            },
+            radius,
+        )
+    }
+
+    /// A segment primitive from `a` to `b`.
+    pub fn segment(a: [f64; 3], b: [f64; 3], radius: f64) -> Node {
+        Node::prim(
+            Skeleton::Segment {
+                a: vector(a),
+                b: vector(b),
+            },
+            radius,
+        )
+    }
+
+    /// A tapered segment: visible radius `ra` at `a`, `rb` at `b`.
+    pub fn tapered_segment(a: [f64; 3], b: [f64; 3], ra: f64, rb: f64) -> Node {
+        Node::prim(
+            Skeleton::TaperedSegment {
+                a: vector(a),
+                b: vector(b),
+                end_radius: Radius::try_from(rb).expect("radius"),
+            },
+            ra,
+        )
+    }
+
+    /// A solid-cone primitive.
+    pub fn cone(base: [f64; 3], apex: [f64; 3], base_radius: f64, radius: f64) -> Node {
+        Node::prim(
+            Skeleton::Cone {
+                base: vector(base),
+                apex: vector(apex),
+                base_radius: NonNegative::try_from(base_radius).expect("base radius"),
+            },
+            radius,
+        )
+    }
+
+    /// A circle primitive (torus).
+    pub fn circle(center: [f64; 3], normal: [f64; 3], ring_radius: f64, radius: f64) -> Node {
+        Node::prim(
+            Skeleton::Circle {
+                center: vector(center),
+                normal: Direction::try_from(normal).expect("normal"),
+                ring_radius: Positive::try_from(ring_radius).expect("ring radius"),
+            },
+            radius,
+        )
+    }
+
+    /// A disc primitive.
+    pub fn disc(center: [f64; 3], normal: [f64; 3], disc_radius: f64, radius: f64) -> Node {
+        Node::prim(
+            Skeleton::Disc {
+                center: vector(center),
+                normal: Direction::try_from(normal).expect("normal"),
+                disc_radius: Positive::try_from(disc_radius).expect("disc radius"),
+            },
+            radius,
+        )
+    }
+
+    /// Sets a primitive's colour (no effect on operators).
+    pub fn with_color(mut self, rgb: [f64; 3]) -> Node {
+        if let Node::Primitive { color, .. } = &mut self {
+            *color = Color::try_from(rgb).expect("colour");
+        }
+        self
+    }
+
+    /// Sets a primitive's part id.
+    pub fn with_part(mut self, id: i32) -> Node {
+        if let Node::Primitive { part, .. } = &mut self {
+            *part = id;
+        }
+        self
+    }
+
+    /// Sets a primitive's strength.
+    pub fn with_strength(mut self, s: f64) -> Node {
+        if let Node::Primitive { strength, .. } = &mut self {
+            *strength = Positive::try_from(s).expect("strength");
+        }
+        self
+    }
+
+    /// Sets a primitive's fall-off.
+    pub fn with_falloff(mut self, f: Falloff) -> Node {
+        if let Node::Primitive { falloff, .. } = &mut self {
+            *falloff = f;
+        }
+        self
+    }
+
+    /// Σ of the children.
+    pub fn blend(children: Vec<Node>) -> Node {
+        Node::Blend { children }
+    }
+    /// ∪ of the children.
+    pub fn union(children: Vec<Node>) -> Node {
+        Node::Union { children }
+    }
+    /// ∩ of the children.
+    pub fn intersection(children: Vec<Node>) -> Node {
+        Node::Intersection { children }
+    }
+    /// The first child minus the others.
+    pub fn difference(children: Vec<Node>) -> Node {
+        Node::Difference { children }
+    }
+    /// ⊕n of the children.
+    pub fn super_blend(n: f64, children: Vec<Node>) -> Node {
+        Node::SuperBlend {
+            n: Exponent::try_from(n).expect("exponent"),
+            children,
+        }
+    }
+    /// Controlled blend; panics on invalid groups (use [`Controlled::new`] to handle them).
+    pub fn controlled(groups: Vec<Vec<usize>>, children: Vec<Node>) -> Node {
+        Node::Controlled(Controlled::new(groups, children).expect("blend groups"))
+    }
+    /// Translates the node.
+    pub fn translate(self, offset: [f64; 3]) -> Node {
+        Node::Translate {
+            offset: vector(offset),
+            child: Box::new(self),
+        }
+    }
+    /// Scales the node about the origin.
+    pub fn scale(self, factors: [f64; 3]) -> Node {
+        Node::Scale {
+            factors: ScaleFactors::try_from(factors).expect("scale factors"),
+            child: Box::new(self),
+        }
+    }
+    /// Rotates the node by `degrees` about `axis` (right-hand rule).
+    pub fn rotate(self, degrees: f64, axis: [f64; 3]) -> Node {
+        Node::Rotate {
+            degrees: Finite::try_from(degrees).expect("angle"),
+            axis: Direction::try_from(axis).expect("axis"),
+            child: Box::new(self),
+        }
+    }
+    /// Applies an affine map (3 rows of 4).
+    pub fn transform(self, matrix: [[f64; 4]; 3]) -> Node {
+        Node::Transform {
+            matrix: Matrix::try_from(matrix).expect("matrix"),
+            child: Box::new(self),
+        }
+    }
+    /// Twists about y.
+    pub fn twist(self, degrees_per_unit: f64) -> Node {
+        Node::Twist {
+            degrees_per_unit: Finite::try_from(degrees_per_unit).expect("twist rate"),
+            child: Box::new(self),
+        }
+    }
+    /// Tapers along +y with separate x and z amounts.
+    pub fn taper(self, x: f64, z: f64) -> Node {
+        Node::Taper {
+            x: NonNegative::try_from(x).expect("taper x"),
+            z: NonNegative::try_from(z).expect("taper z"),
+            child: Box::new(self),
+        }
+    }
+    /// Bends by `degrees` about z over `distance` along +x.
+    pub fn bend(self, degrees: f64, distance: f64) -> Node {
+        Node::Bend {
+            degrees: BendAngle::try_from(degrees).expect("bend angle"),
+            distance: Positive::try_from(distance).expect("bend distance"),
+            child: Box::new(self),
+        }
+    }
+
+    /// The number of nodes in the tree (this one included).
+    pub fn count(&self) -> usize {
+        1 + self.children().iter().map(|c| c.count()).sum::<usize>()
+    }
+
+    /// The number of primitives in the tree.
+    pub fn primitive_count(&self) -> usize {
+        match self {
+            Node::Primitive { .. } => 1,
+            _ => self.children().iter().map(|c| c.primitive_count()).sum(),
+        }
+    }
+
+    /// The children of an operator (empty for a primitive).
+    pub fn children(&self) -> &[Node] {
+        match self {
+            Node::Primitive { .. } => &[],
+            Node::Union { children }
+            | Node::Intersection { children }
+            | Node::Difference { children }
+            | Node::Blend { children }
+            | Node::SuperBlend { children, .. } => children,
+            Node::Controlled(c) => &c.children,
+            Node::Translate { child, .. }
+            | Node::Scale { child, .. }
+            | Node::Rotate { child, .. }
+            | Node::Transform { child, .. }
+            | Node::Twist { child, .. }
+            | Node::Taper { child, .. }
+            | Node::Bend { child, .. } => std::slice::from_ref(child),
+        }
+    }
+
+    /// Checks the rules the types cannot hold: operators have children (at most
+    /// [`MAX_CHILDREN`]). Returns the first violation with the path to the node.
+    pub fn check_structure(&self) -> Result<(), Invalid> {
+        fn walk(n: &Node, path: &mut Vec<String>) -> Result<(), Invalid> {
+            let kind = n.kind_name();
+            let kids = n.children();
+            if !matches!(n, Node::Primitive { .. }) && kids.is_empty() {
+                return Err(Invalid(format!(
+                    "{} at {}: an operator needs at least one child",
+                    kind,
+                    if path.is_empty() { "the root".to_string() } else { path.join("/") }
+                )));
+            }
+            if kids.len() > MAX_CHILDREN {
+                return Err(Invalid(format!("{kind}: more than {MAX_CHILDREN} children")));
+            }
+            for (i, c) in kids.iter().enumerate() {
+                path.push(format!("{kind}[{i}]"));
+                walk(c, path)?;
+                path.pop();
+            }
+            Ok(())
+        }
+        walk(self, &mut Vec::new())
+    }
+
+    /// The variant's name, as written in scene files.
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            Node::Primitive { .. } => "Primitive",
+            Node::Union { .. } => "Union",
+            Node::Intersection { .. } => "Intersection",
+            Node::Difference { .. } => "Difference",
+            Node::Blend { .. } => "Blend",
+            Node::SuperBlend { .. } => "SuperBlend",
+            Node::Controlled(_) => "Controlled",
+            Node::Translate { .. } => "Translate",
+            Node::Scale { .. } => "Scale",
+            Node::Rotate { .. } => "Rotate",
+            Node::Transform { .. } => "Transform",
+            Node::Twist { .. } => "Twist",
+            Node::Taper { .. } => "Taper",
+            Node::Bend { .. } => "Bend",
+        }
+    }
+}
+
+fn vector(v: [f64; 3]) -> Vector {
+    Vector::try_from(v).expect("finite coordinates")
+}

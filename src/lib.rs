@@ -1,0 +1,4 @@
+//! Whorl (skeleton).
+pub mod blobtree;
+pub mod grid;
+pub mod models;
