@@ -66,6 +66,8 @@ pub struct Evaluator {
     wc: Vec<Vec3A>,
     /// Primitive evaluations performed (points × primitives), for the sampler's counters.
     pub primitive_evaluations: u64,
+    /// Of those, the ones with a non-zero field: the point lay in the primitive's support.
+    pub supporting_primitives: u64,
 }
 
 /// The result buffers of a batch evaluation (field always; the rest as requested).
@@ -221,6 +223,7 @@ impl Evaluator {
                             f[i] = pr.strength * pr.falloff.value(v.length_squared() * pr.inv_r2);
                         }
                     }
+                    self.supporting_primitives += self.f[o..o + n].iter().filter(|&&v| v > 0.0).count() as u64;
                     if want.attributes {
                         self.c[o..o + n].fill(pr.color);
                         self.part[o..o + n].fill(pr.part);

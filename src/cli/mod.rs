@@ -1,0 +1,81 @@
+//! The command line: argument parsing and one file per subcommand. The work is in the
+//! library; this layer turns options into calls and errors into one readable message.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+use crate::blobtree::Node;
+use crate::blobtree::scene::Scene;
+
+mod models;
+mod scene;
+
+/// Whorl: BlobTree models to sparse narrow-band volumes.
+#[derive(Parser, Debug)]
+#[command(name = "whorl", version, about, long_about = None)]
+pub struct Cli {
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// List the built-in models.
+    Models,
+    /// Write a built-in model (or re-write a scene) as a RON scene file.
+    Scene(scene::Args),
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Models => models::run(),
+        Command::Scene(a) => scene::run(a),
+    }
+}
+
+/// A model named on the command line: a built-in name or a `.ron` scene path.
+pub struct ModelSource {
+    /// The name for reports (the built-in name, or the scene's name, or its file stem).
+    pub name: String,
+    /// The tree.
+    pub root: Node,
+}
+
+/// Resolves MODEL: an existing file or a name ending in `.ron` is a scene file; anything
+/// else is a built-in name.
+pub fn load_model(model: &str) -> Result<ModelSource> {
+    let path = Path::new(model);
+    if model.ends_with(".ron") || path.is_file() {
+        let scene = Scene::load(path)?;
+        let name = if scene.name.is_empty() {
+            path.file_stem().map_or_else(|| model.to_string(), |s| s.to_string_lossy().into_owned())
+        } else {
+            scene.name.clone()
+        };
+        return Ok(ModelSource {
+            name,
+            root: scene.root,
+        });
+    }
+    let root = crate::models::builtin(model)?;
+    Ok(ModelSource {
+        name: model.to_string(),
+        root,
+    })
+}
+
+/// Creates the parent folder of an output path if needed.
+pub fn ensure_parent(path: &Path) -> Result<()> {
+    if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create the folder {}", d.display()))?;
+    }
+    Ok(())
+}
+
+/// An output path argument.
+pub type OutPath = PathBuf;

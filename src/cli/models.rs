@@ -1,0 +1,12 @@
+//! `whorl models`: the built-in models, one line each.
+
+use anyhow::Result;
+
+/// Prints the list.
+pub fn run() -> Result<()> {
+    let w = crate::models::BUILTINS.iter().map(|b| b.name.len()).max().unwrap_or(0);
+    for b in crate::models::BUILTINS {
+        println!("{:w$}  {}", b.name, b.description);
+    }
+    Ok(())
+}

@@ -1,0 +1,32 @@
+//! `whorl scene MODEL -o OUT.ron`: writes a model as a scene file.
+
+use std::io::Write;
+
+use anyhow::{Context, Result};
+
+use crate::blobtree::scene::Scene;
+
+/// Options of `whorl scene`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A built-in model name or a .ron scene.
+    pub model: String,
+    /// The scene file to write.
+    #[arg(short, long)]
+    pub output: super::OutPath,
+}
+
+/// Writes the scene.
+pub fn run(a: Args) -> Result<()> {
+    let m = super::load_model(&a.model)?;
+    let scene = Scene {
+        name: m.name,
+        root: m.root,
+    };
+    let text = scene.to_ron();
+    super::ensure_parent(&a.output)?;
+    crate::io::write_atomic(&a.output, |w| w.write_all(text.as_bytes()))
+        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    eprintln!("wrote {} ({} nodes)", a.output.display(), scene.root.count());
+    Ok(())
+}

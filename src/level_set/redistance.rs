@@ -1,0 +1,124 @@
+//! From sampled field values to a narrow band: interface voxels from the linear crossings of
+//! φ₀ = iso − f (with the slopes of φ₀ on the axes without a crossing, which makes the
+//! initialisation second order), then fast marching outward and inward to the band's edge,
+//! extending colour and part along the distance (MATH.md §6.6–6.7).
+
+use fast_marching::{InitMethod, Options, Order};
+use rayon::prelude::*;
+
+use super::LevelSet;
+use super::domain::SparseDomain;
+use crate::grid::{Grid, LEAF_SIZE, Leaf, LeafMask, TileLevel};
+use crate::sample::Sampled;
+
+/// Options of [`narrow_band`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NarrowBandOptions {
+    /// Finite-difference order of the march (default second).
+    pub order: Order,
+}
+
+impl Default for NarrowBandOptions {
+    fn default() -> Self {
+        NarrowBandOptions { order: Order::Second }
+    }
+}
+
+/// Builds the narrow-band level set of sampled values (see the module doc of
+/// [`crate::level_set`] for what the result guarantees).
+///
+/// Assumes what the sampler guarantees: every voxel within band·h of the surface lies in a
+/// leaf and was evaluated; voxels it did not evaluate hold ±∞ by side.
+pub fn narrow_band(s: Sampled, opts: &NarrowBandOptions) -> LevelSet {
+    let h = s.options.voxel_size;
+    let bg = (s.options.band * h) as f32;
+    let Sampled { phi, color, part, .. } = s;
+    let domain = SparseDomain::new(&phi);
+    let n = phi.linear_len();
+    let mut values = vec![0.0f32; n];
+    let mut col = vec![[0.0f32; 3]; n];
+    let mut prt = vec![0i32; n];
+    values
+        .par_chunks_mut(LEAF_SIZE)
+        .zip(col.par_chunks_mut(LEAF_SIZE))
+        .zip(prt.par_chunks_mut(LEAF_SIZE))
+        .enumerate()
+        .for_each(|(li, ((v, c), p))| {
+            v.copy_from_slice(phi.leaf(li).values());
+            c.copy_from_slice(color.leaf(li).values());
+            p.copy_from_slice(part.leaf(li).values());
+        });
+    let fm = Options::new(h as f32)
+        .with_order(opts.order)
+        .with_max_distance(bg)
+        .with_far_value(bg)
+        .with_init(InitMethod::CrossingsAndSlopes);
+    fast_marching::redistance_with(&domain, &mut values, &fm, (&mut col[..], &mut prt[..]));
+    // Back into leaves: active where |φ| < band·h; others ±background.
+    let leaves: Vec<(Option<Box<Leaf<f32>>>, bool)> = (0..phi.leaf_count())
+        .into_par_iter()
+        .map(|li| {
+            let src = &values[li * LEAF_SIZE..(li + 1) * LEAF_SIZE];
+            let mut vals = [0.0f32; LEAF_SIZE];
+            let mut mask = LeafMask::default();
+            let mut all_inside = true;
+            for (k, &v) in src.iter().enumerate() {
+                if v.abs() < bg {
+                    vals[k] = v;
+                    mask.set_on(k);
+                    all_inside = false;
+                } else {
+                    vals[k] = if v < 0.0 { -bg } else { bg };
+                    all_inside &= v < 0.0;
+                }
+            }
+            let origin = phi.leaf(li).origin();
+            if mask.is_empty() {
+                (None, all_inside)
+            } else {
+                (Some(Box::new(Leaf::from_parts(origin, vals, mask))), false)
+            }
+        })
+        .collect();
+    let mut surface = Grid::new(bg);
+    let mut color_out = Grid::new([0.0f32; 3]);
+    let mut part_out = Grid::new(0i32);
+    // Inside tiles of the sampler (−∞ tiles) become −background tiles.
+    for level in TileLevel::ALL {
+        for t in phi.tiles(level) {
+            if t.tile.value < 0.0 {
+                surface.set_tile(t.level, t.origin, -bg, false);
+            }
+        }
+    }
+    for (li, (leaf, inside)) in leaves.into_iter().enumerate() {
+        let origin = phi.leaf(li).origin();
+        match leaf {
+            Some(l) => {
+                let mask = *l.value_mask();
+                surface.insert_leaf(l);
+                let mut cv = [[0.0f32; 3]; LEAF_SIZE];
+                let mut pv = [0i32; LEAF_SIZE];
+                cv.copy_from_slice(&col[li * LEAF_SIZE..(li + 1) * LEAF_SIZE]);
+                pv.copy_from_slice(&prt[li * LEAF_SIZE..(li + 1) * LEAF_SIZE]);
+                for k in 0..LEAF_SIZE {
+                    if !mask.is_on(k) {
+                        cv[k] = [0.0; 3];
+                        pv[k] = 0;
+                    }
+                }
+                color_out.insert_leaf(Box::new(Leaf::from_parts(origin, cv, mask)));
+                part_out.insert_leaf(Box::new(Leaf::from_parts(origin, pv, mask)));
+            }
+            None if inside => surface.set_tile(TileLevel::Tile8, origin, -bg, false),
+            None => {}
+        }
+    }
+    LevelSet {
+        surface,
+        color: color_out,
+        part: part_out,
+        voxel_size: h,
+        band: bg as f64 / h,
+    }
+}

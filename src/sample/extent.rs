@@ -1,0 +1,90 @@
+//! The bounding box of a model's surface (of the set f ≥ iso), found by branch and bound on
+//! interval bounds: per axis and direction, a depth-first search that visits the most extreme
+//! cells first and skips cells that cannot improve the extreme found so far.
+
+use glam::Vec3A;
+
+use crate::blobtree::{Aabb, ISO, Model, Program};
+
+/// A box that contains the set {f ≥ iso} and exceeds it by at most `tol` on each side, or
+/// `None` if the model has no inside point (an empty surface).
+pub fn surface_box(model: &Model, tol: f32) -> Option<Aabb> {
+    let support = model.support();
+    if support.is_empty() || !support.min.is_finite() || !support.max.is_finite() {
+        return None;
+    }
+    let mut lo = Vec3A::ZERO;
+    let mut hi = Vec3A::ZERO;
+    for axis in 0..3 {
+        lo[axis] = extreme(model, &support, axis, false, tol)?;
+        hi[axis] = extreme(model, &support, axis, true, tol)?;
+    }
+    Some(Aabb::new(lo, hi))
+}
+
+fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> Option<f32> {
+    let far = |b: &Aabb| if max { b.max[axis] } else { b.min[axis] };
+    let better = |a: f32, b: f32| if max { a > b } else { a < b };
+    let mut best: Option<f32> = None;
+    let mut stack: Vec<(Aabb, Program)> = vec![(*support, model.program().clone())];
+    while let Some((cell, prog)) = stack.pop() {
+        if let Some(b) = best {
+            if !better(far(&cell), b) {
+                continue;
+            }
+        }
+        let bounds = model.bounds(&prog, &cell);
+        let iv = *bounds.last().expect("non-empty program");
+        if iv.hi < ISO {
+            continue;
+        }
+        if (cell.max - cell.min).max_element() <= tol {
+            best = Some(far(&cell));
+            continue;
+        }
+        let child_prog = prog.prune_with(model, &bounds);
+        let c = cell.center();
+        let mut kids: Vec<Aabb> = (0..8)
+            .map(|k| {
+                let mut mn = cell.min;
+                let mut mx = cell.max;
+                for a in 0..3 {
+                    if k >> a & 1 == 0 {
+                        mx[a] = c[a];
+                    } else {
+                        mn[a] = c[a];
+                    }
+                }
+                Aabb::new(mn, mx)
+            })
+            .collect();
+        // Least extreme first on the stack, so the most extreme is popped next.
+        kids.sort_by(|a, b| {
+            let (fa, fb) = (far(a), far(b));
+            if max { fa.total_cmp(&fb) } else { fb.total_cmp(&fa) }
+        });
+        for k in kids {
+            stack.push((k, child_prog.clone()));
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::builtin;
+
+    #[test]
+    fn sphere_and_torus_boxes() {
+        let m = Model::compile(&builtin("sphere").unwrap()).unwrap();
+        let b = surface_box(&m, 1e-3).unwrap();
+        for a in 0..3 {
+            assert!(b.min[a] <= -1.0 && b.min[a] > -1.0 - 2e-3, "{b:?}");
+            assert!(b.max[a] >= 1.0 && b.max[a] < 1.0 + 2e-3, "{b:?}");
+        }
+        let m = Model::compile(&builtin("torus").unwrap()).unwrap();
+        let b = surface_box(&m, 1e-3).unwrap();
+        assert!(b.max.x >= 1.25 && b.max.x < 1.252 && b.max.y >= 0.25 && b.max.y < 0.252, "{b:?}");
+    }
+}

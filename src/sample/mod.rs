@@ -1,0 +1,150 @@
+//! Adaptive sampling of a BlobTree into sparse leaves: the octree descent of DESIGN.md.
+//!
+//! Cells are cubes of 2^k voxels aligned with the 5-4-3 tree (4096 down to 8, then 4 and 2
+//! inside a leaf for culling only). For each cell the field of the cell's pruned program is
+//! bounded over the cell's voxel centres grown by the band: a cell the bounds put wholly
+//! outside stores nothing, one wholly inside becomes inside tiles at the coarsest tree level
+//! that holds it, and the rest is subdivided with a program pruned for it. At a leaf, only
+//! the voxels of the undecided 2³ sub-cells are evaluated, in one batch on the leaf's program.
+//!
+//! Output: [`Sampled`] grids of φ₀ = iso − f (active where evaluated; ±∞ at voxels and tiles
+//! the bounds decided), colour and part, all with one leaf layout, and [`Counters`].
+//!
+//! Cost: cells visited ∝ surface area per level; field evaluations ≈ the band's voxels;
+//! primitive evaluations per field evaluation ≈ the primitives whose support holds the voxel.
+//! Parallel over the straddling 128³ cells (rayon); results are merged in a fixed order, so
+//! the grids are identical at any thread count.
+
+mod counters;
+mod extent;
+mod octree;
+
+pub use counters::{Counters, LevelCounters};
+pub use extent::surface_box;
+
+use glam::{DVec3, IVec3};
+
+use crate::blobtree::{Aabb, Model};
+use crate::grid::Grid;
+
+/// The default half width of the narrow band, in voxels.
+pub const DEFAULT_BAND: f64 = 3.0;
+
+/// How to sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SampleOptions {
+    /// Voxel size h (world units); voxel (i, j, k) has its centre at (i, j, k)·h.
+    pub voxel_size: f64,
+    /// Half width of the narrow band in voxels (default 3).
+    pub band: f64,
+    /// Cull 4³ and 2³ sub-cells inside leaves (default on; off evaluates whole leaves).
+    pub sub_leaf: bool,
+}
+
+/// Why sampling could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum SampleError {
+    /// The model has no inside point.
+    #[error("the model's surface is empty (its field never exceeds the iso-value 0.5)")]
+    EmptySurface,
+    /// A parameter is out of range.
+    #[error("{0}")]
+    BadOption(String),
+}
+
+impl SampleOptions {
+    /// Options for a voxel size and band.
+    pub fn new(voxel_size: f64, band: f64) -> Result<SampleOptions, SampleError> {
+        if !(voxel_size.is_finite() && voxel_size > 0.0) {
+            return Err(SampleError::BadOption(format!("the voxel size must be > 0, got {voxel_size}")));
+        }
+        if !(band.is_finite() && (1.0..=64.0).contains(&band)) {
+            return Err(SampleError::BadOption(format!("the band must be within [1, 64] voxels, got {band}")));
+        }
+        Ok(SampleOptions {
+            voxel_size,
+            band,
+            sub_leaf: true,
+        })
+    }
+
+    /// Options for `res` voxels along the longest side of the model's surface box.
+    pub fn for_resolution(model: &Model, res: u32, band: f64) -> Result<SampleOptions, SampleError> {
+        if !(2..=1 << 20).contains(&res) {
+            return Err(SampleError::BadOption(format!("the resolution must be within [2, 1048576], got {res}")));
+        }
+        let b = model_box(model)?;
+        let side = (b.max - b.min).max_element() as f64;
+        SampleOptions::new(side / res as f64, band)
+    }
+}
+
+/// The surface box used for `--res` and reports (within 1/4096 of the support's size).
+pub fn model_box(model: &Model) -> Result<Aabb, SampleError> {
+    let s = model.support();
+    let tol = (s.max - s.min).max_element() / 4096.0;
+    surface_box(model, tol).ok_or(SampleError::EmptySurface)
+}
+
+/// The sampler's output: see the module doc.
+#[derive(Debug)]
+pub struct Sampled {
+    /// φ₀ = iso − f: active where evaluated; ±∞ elsewhere (+ outside, − inside), background +∞.
+    pub phi: Grid<f32>,
+    /// Colour at the evaluated voxels, same leaf layout.
+    pub color: Grid<[f32; 3]>,
+    /// Part id at the evaluated voxels, same leaf layout.
+    pub part: Grid<i32>,
+    /// The options used.
+    pub options: SampleOptions,
+    /// The counters.
+    pub counters: Counters,
+    /// Bounding-box voxels × primitive count: what sampling every voxel would cost.
+    pub dense_evaluations: u64,
+}
+
+/// Samples `model` adaptively (see the module doc).
+pub fn sample(model: &Model, opts: &SampleOptions) -> Result<Sampled, SampleError> {
+    let b = model_box(model)?;
+    let h = opts.voxel_size;
+    let band = opts.band * h;
+    let to_i = |v: f32, up: bool| {
+        let x = v as f64 / h;
+        let x = if up { (x + opts.band).ceil() + 1.0 } else { (x - opts.band).floor() - 1.0 };
+        x.clamp(-1.0e9, 1.0e9) as i32
+    };
+    let imin = IVec3::new(to_i(b.min.x, false), to_i(b.min.y, false), to_i(b.min.z, false));
+    let imax = IVec3::new(to_i(b.max.x, true), to_i(b.max.y, true), to_i(b.max.z, true));
+    let lat = octree::Lattice {
+        h,
+        band,
+        sub_leaf: opts.sub_leaf,
+    };
+    let region = octree::descend(model, &lat, imin, imax);
+    let mut phi = Grid::new(f32::INFINITY);
+    let mut color = Grid::new([0.0f32; 3]);
+    let mut part = Grid::new(0i32);
+    for l in region.leaves {
+        phi.insert_leaf(l.phi);
+        color.insert_leaf(l.color);
+        part.insert_leaf(l.part);
+    }
+    for (level, o) in region.tiles {
+        phi.set_tile(level, o, f32::NEG_INFINITY, false);
+    }
+    let ext = (imax - imin + IVec3::ONE).as_dvec3();
+    let dense = ext.x * ext.y * ext.z * model.primitive_count() as f64;
+    Ok(Sampled {
+        phi,
+        color,
+        part,
+        options: *opts,
+        counters: region.counters,
+        dense_evaluations: dense.min(u64::MAX as f64) as u64,
+    })
+}
+
+/// The world position of voxel `ijk` for voxel size `h`.
+pub fn voxel_position(ijk: IVec3, h: f64) -> DVec3 {
+    ijk.as_dvec3() * h
+}

@@ -1,0 +1,274 @@
+//! The octree descent: cells aligned with the 5-4-3 tree, bounded on their pruned programs,
+//! culled, filled or subdivided; leaves evaluated in one batch on the leaf's program.
+
+use glam::{DVec3, IVec3, Vec3A};
+use rayon::prelude::*;
+
+use super::counters::Counters;
+use crate::blobtree::{Aabb, Batch, Evaluator, ISO, Interval, Model, Program, Want};
+use crate::grid::{LEAF_SIZE, Leaf, LeafMask, TileLevel};
+
+/// What the descent produces for one region: leaves in a deterministic order and inside tiles.
+#[derive(Default)]
+pub(crate) struct Region {
+    pub leaves: Vec<SampledLeaf>,
+    /// Inside tiles: (level, origin).
+    pub tiles: Vec<(TileLevel, IVec3)>,
+    pub counters: Counters,
+}
+
+/// One evaluated leaf: φ₀ = iso − f at the evaluated voxels (active), ±∞ at voxels culled as
+/// outside/inside (inactive); colour and part at the evaluated voxels.
+pub(crate) struct SampledLeaf {
+    pub phi: Box<Leaf<f32>>,
+    pub color: Box<Leaf<[f32; 3]>>,
+    pub part: Box<Leaf<i32>>,
+}
+
+/// Sampling parameters in index space.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Lattice {
+    /// Voxel size.
+    pub h: f64,
+    /// Band half width in world units.
+    pub band: f64,
+    /// Cull below leaves at 4³ and 2³ sub-cells.
+    pub sub_leaf: bool,
+}
+
+impl Lattice {
+    /// The world box of the voxel centres of the cell, grown by the band.
+    pub fn cell_box(&self, origin: IVec3, size: i32) -> Aabb {
+        let lo = origin.as_dvec3() * self.h - DVec3::splat(self.band);
+        let hi = (origin + IVec3::splat(size - 1)).as_dvec3() * self.h + DVec3::splat(self.band);
+        // Outward rounding to f32.
+        let m = 1e-6 * (1.0 + lo.abs().max(hi.abs()).max_element());
+        Aabb::new(
+            Vec3A::from((lo - DVec3::splat(m)).as_vec3()),
+            Vec3A::from((hi + DVec3::splat(m)).as_vec3()),
+        )
+    }
+
+    /// The world position of a voxel centre.
+    pub fn position(&self, ijk: IVec3) -> Vec3A {
+        Vec3A::from((ijk.as_dvec3() * self.h).as_vec3())
+    }
+}
+
+enum Class {
+    Outside,
+    Inside,
+    Straddle(Vec<Interval>),
+}
+
+fn classify(model: &Model, prog: &Program, b: &Aabb, size: u32, c: &mut Counters) -> Class {
+    let bounds = model.bounds(prog, b);
+    c.interval_evaluations += 1;
+    let lv = c.level_mut(size);
+    lv.visited += 1;
+    let iv = *bounds.last().expect("non-empty program");
+    if iv.hi < ISO {
+        lv.outside += 1;
+        Class::Outside
+    } else if iv.lo > ISO {
+        lv.inside += 1;
+        Class::Inside
+    } else {
+        lv.straddling += 1;
+        Class::Straddle(bounds)
+    }
+}
+
+/// The 8 children of a cell, in a fixed order.
+fn children(origin: IVec3, size: i32) -> impl Iterator<Item = IVec3> {
+    let half = size / 2;
+    (0..8).map(move |k| origin + IVec3::new(k >> 2 & 1, k >> 1 & 1, k & 1) * half)
+}
+
+/// Samples every 4096-cell overlapping the index box `[imin, imax]`, in parallel over the
+/// straddling 128-cells.
+pub(crate) fn descend(model: &Model, lat: &Lattice, imin: IVec3, imax: IVec3) -> Region {
+    let mut top = Region {
+        counters: Counters::new(),
+        ..Default::default()
+    };
+    // Serial phase: 4096 down to 128.
+    let mut work: Vec<(IVec3, Program)> = Vec::new();
+    let r0 = imin & IVec3::splat(!4095);
+    let r1 = imax & IVec3::splat(!4095);
+    for x in (r0.x..=r1.x).step_by(4096) {
+        for y in (r0.y..=r1.y).step_by(4096) {
+            for z in (r0.z..=r1.z).step_by(4096) {
+                coarse(model, lat, IVec3::new(x, y, z), 4096, model.program(), &mut top, &mut work);
+            }
+        }
+    }
+    // Parallel phase: each straddling 128-cell, results kept in the order of `work`.
+    let parts: Vec<Region> = work
+        .par_iter()
+        .map(|(o, prog)| {
+            let mut r = Region {
+                counters: Counters::new(),
+                ..Default::default()
+            };
+            let mut ev = Evaluator::new();
+            let mut batch = Batch::default();
+            fine(model, lat, *o, 128, prog, &mut r, &mut ev, &mut batch);
+            r.counters.primitive_evaluations += ev.primitive_evaluations;
+            r.counters.supporting_primitives += ev.supporting_primitives;
+            r
+        })
+        .collect();
+    for p in parts {
+        top.leaves.extend(p.leaves);
+        top.tiles.extend(p.tiles);
+        top.counters.add(&p.counters);
+    }
+    top
+}
+
+fn coarse(
+    model: &Model,
+    lat: &Lattice,
+    origin: IVec3,
+    size: i32,
+    prog: &Program,
+    out: &mut Region,
+    work: &mut Vec<(IVec3, Program)>,
+) {
+    let b = lat.cell_box(origin, size);
+    match classify(model, prog, &b, size as u32, &mut out.counters) {
+        Class::Outside => {}
+        Class::Inside => {
+            if size == 4096 {
+                out.tiles.push((TileLevel::Tile4096, origin));
+            } else {
+                for z in 0..size / 128 {
+                    for y in 0..size / 128 {
+                        for x in 0..size / 128 {
+                            out.tiles.push((TileLevel::Tile128, origin + IVec3::new(x, y, z) * 128));
+                        }
+                    }
+                }
+            }
+        }
+        Class::Straddle(bounds) => {
+            let p = prog.prune_with(model, &bounds);
+            if size == 128 {
+                // Re-bounded in the parallel phase with its own box.
+                work.push((origin, p));
+            } else {
+                for c in children(origin, size) {
+                    coarse(model, lat, c, size / 2, &p, out, work);
+                }
+            }
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn fine(
+    model: &Model,
+    lat: &Lattice,
+    origin: IVec3,
+    size: i32,
+    prog: &Program,
+    out: &mut Region,
+    ev: &mut Evaluator,
+    batch: &mut Batch,
+) {
+    let b = lat.cell_box(origin, size);
+    let cls = if size == 128 {
+        // The coarse phase already classified this cell as straddling and pruned for it.
+        Class::Straddle(Vec::new())
+    } else {
+        classify(model, prog, &b, size as u32, &mut out.counters)
+    };
+    match cls {
+        Class::Outside => {}
+        Class::Inside => {
+            for z in 0..size / 8 {
+                for y in 0..size / 8 {
+                    for x in 0..size / 8 {
+                        out.tiles.push((TileLevel::Tile8, origin + IVec3::new(x, y, z) * 8));
+                    }
+                }
+            }
+        }
+        Class::Straddle(bounds) => {
+            let p = if bounds.is_empty() {
+                prog.clone()
+            } else {
+                prog.prune_with(model, &bounds)
+            };
+            if size == 8 {
+                leaf(model, lat, origin, &p, out, ev, batch);
+            } else {
+                for c in children(origin, size) {
+                    fine(model, lat, c, size / 2, &p, out, ev, batch);
+                }
+            }
+        }
+    }
+}
+
+/// Evaluates one leaf: culls 4³ and 2³ sub-cells whose band-dilated box the bounds decide,
+/// then evaluates the remaining voxels in one batch.
+fn leaf(model: &Model, lat: &Lattice, origin: IVec3, prog: &Program, out: &mut Region, ev: &mut Evaluator, batch: &mut Batch) {
+    let mut phi = [f32::INFINITY; LEAF_SIZE];
+    let mut todo = LeafMask::default();
+    let set_block = |phi: &mut [f32; LEAF_SIZE], todo: &mut LeafMask, o: IVec3, n: i32, v: Option<f32>| {
+        for x in 0..n {
+            for y in 0..n {
+                for z in 0..n {
+                    let off = crate::grid::leaf_offset(o + IVec3::new(x, y, z));
+                    match v {
+                        Some(v) => phi[off] = v,
+                        None => todo.set_on(off),
+                    }
+                }
+            }
+        }
+    };
+    if lat.sub_leaf {
+        for c4 in children(origin, 8) {
+            match classify(model, prog, &lat.cell_box(c4, 4), 4, &mut out.counters) {
+                Class::Outside => set_block(&mut phi, &mut todo, c4, 4, Some(f32::INFINITY)),
+                Class::Inside => set_block(&mut phi, &mut todo, c4, 4, Some(f32::NEG_INFINITY)),
+                Class::Straddle(_) => {
+                    for c2 in children(c4, 4) {
+                        match classify(model, prog, &lat.cell_box(c2, 2), 2, &mut out.counters) {
+                            Class::Outside => set_block(&mut phi, &mut todo, c2, 2, Some(f32::INFINITY)),
+                            Class::Inside => set_block(&mut phi, &mut todo, c2, 2, Some(f32::NEG_INFINITY)),
+                            Class::Straddle(_) => set_block(&mut phi, &mut todo, c2, 2, None),
+                        }
+                    }
+                }
+            }
+        }
+    } else {
+        set_block(&mut phi, &mut todo, origin, 8, None);
+    }
+    let offsets: Vec<usize> = todo.iter_ones().collect();
+    let points: Vec<Vec3A> = offsets
+        .iter()
+        .map(|&o| lat.position(origin + crate::grid::coord::leaf_offset_to_local(o)))
+        .collect();
+    ev.eval_batch(model, prog, &points, Want { gradient: false, attributes: true }, batch);
+    out.counters.leaves_evaluated += 1;
+    out.counters.field_evaluations += points.len() as u64;
+    out.counters.leaf_program_primitives += prog.primitive_count() as u64;
+    let mut color = [[0.0f32; 3]; LEAF_SIZE];
+    let mut part = [0i32; LEAF_SIZE];
+    for (k, &o) in offsets.iter().enumerate() {
+        phi[o] = ISO - batch.field[k];
+        let c = batch.color[k];
+        color[o] = [c.x, c.y, c.z];
+        part[o] = batch.part[k];
+    }
+    out.leaves.push(SampledLeaf {
+        phi: Box::new(Leaf::from_parts(origin, phi, todo)),
+        color: Box::new(Leaf::from_parts(origin, color, todo)),
+        part: Box::new(Leaf::from_parts(origin, part, todo)),
+    });
+}
