@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 use crate::blobtree::Node;
 use crate::blobtree::scene::Scene;
 
+mod build;
 mod models;
 mod scene;
 
@@ -24,6 +25,8 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Sample a model into a narrow-band level set (and write it).
+    Build(build::Args),
     /// List the built-in models.
     Models,
     /// Write a built-in model (or re-write a scene) as a RON scene file.
@@ -33,6 +36,7 @@ pub enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Build(a) => build::run(a),
         Command::Models => models::run(),
         Command::Scene(a) => scene::run(a),
     }
@@ -75,6 +79,38 @@ pub fn ensure_parent(path: &Path) -> Result<()> {
         std::fs::create_dir_all(d).with_context(|| format!("cannot create the folder {}", d.display()))?;
     }
     Ok(())
+}
+
+/// A rayon pool with `threads` workers (all cores when `None`).
+pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        if t == 0 || t > 4096 {
+            anyhow::bail!("--threads must be within [1, 4096], got {t}");
+        }
+        b = b.num_threads(t);
+    }
+    b.build().context("cannot start the worker threads")
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), if known.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Writes pretty JSON atomically.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    use std::io::Write;
+    ensure_parent(path)?;
+    let text = serde_json::to_string_pretty(value).context("cannot encode the report")?;
+    crate::io::write_atomic(path, |w| {
+        w.write_all(text.as_bytes())?;
+        w.write_all(b"\n")
+    })
+    .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// An output path argument.

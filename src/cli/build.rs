@@ -1,0 +1,160 @@
+//! `whorl build MODEL`: sample a model into a narrow-band level set and write what was asked.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+
+use crate::blobtree::Model;
+use crate::level_set::{LevelSet, NarrowBandOptions, narrow_band};
+use crate::sample::{Counters, DEFAULT_BAND, SampleOptions, model_box, sample};
+
+/// Options of `whorl build`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A built-in model name (see `whorl models`) or a .ron scene.
+    pub model: String,
+    /// Voxels along the longest side of the model's surface bounding box.
+    #[arg(long, default_value_t = 256, conflicts_with = "voxel_size")]
+    pub res: u32,
+    /// The voxel size in world units (instead of --res).
+    #[arg(long)]
+    pub voxel_size: Option<f64>,
+    /// Half width of the narrow band, in voxels.
+    #[arg(long, default_value_t = DEFAULT_BAND)]
+    pub band: f64,
+    /// Seed of the model's random choices (models without any ignore it).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Write a JSON report of counters and timings.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Evaluate whole leaves instead of culling 4³ and 2³ sub-cells (for comparisons).
+    #[arg(long)]
+    pub no_sub_leaf: bool,
+}
+
+/// The JSON report (DESIGN.md, command line).
+#[derive(Serialize)]
+struct Report {
+    model: String,
+    resolution: Option<u32>,
+    voxel_size: f64,
+    band_voxels: f64,
+    seed: u64,
+    threads: usize,
+    bbox_min: [f32; 3],
+    bbox_max: [f32; 3],
+    active_voxels: u64,
+    leaf_count: usize,
+    primitive_count: usize,
+    node_count: usize,
+    field_evaluations: u64,
+    dense_evaluations: u64,
+    primitive_evaluations: u64,
+    supporting_primitives_per_evaluation: f64,
+    primitives_per_evaluation: f64,
+    surface_mem_bytes: usize,
+    bytes_per_active_voxel: f64,
+    counters: Counters,
+    timings: Timings,
+    peak_rss_bytes: Option<u64>,
+    grids: Vec<&'static str>,
+    outputs: Vec<String>,
+}
+
+#[derive(Serialize, Default)]
+struct Timings {
+    compile: f64,
+    bounds: f64,
+    sample: f64,
+    level_set: f64,
+    total: f64,
+}
+
+/// Runs the build.
+pub fn run(a: Args) -> Result<()> {
+    let pool = super::thread_pool(a.threads)?;
+    pool.install(|| build(&a))
+}
+
+fn build(a: &Args) -> Result<()> {
+    let t0 = Instant::now();
+    let src = super::load_model(&a.model)?;
+    let model = Model::compile(&src.root).with_context(|| format!("cannot compile the model {}", a.model))?;
+    let t_compile = t0.elapsed().as_secs_f64();
+    let bbox = model_box(&model)?;
+    let opts = match a.voxel_size {
+        Some(h) => SampleOptions::new(h, a.band)?,
+        None => SampleOptions::for_resolution(&model, a.res, a.band)?,
+    };
+    let opts = SampleOptions {
+        sub_leaf: !a.no_sub_leaf,
+        ..opts
+    };
+    let t_bounds = t0.elapsed().as_secs_f64() - t_compile;
+    let t1 = Instant::now();
+    let s = sample(&model, &opts)?;
+    let t_sample = t1.elapsed().as_secs_f64();
+    let counters = s.counters.clone();
+    let dense = s.dense_evaluations;
+    let t2 = Instant::now();
+    let ls: LevelSet = narrow_band(s, &NarrowBandOptions::default());
+    let t_ls = t2.elapsed().as_secs_f64();
+    let active = ls.surface.active_voxel_count();
+    if active == 0 {
+        bail!("the model {} has no surface at voxel size {}", src.name, opts.voxel_size);
+    }
+    let outputs: Vec<String> = Vec::new();
+    let mem = ls.surface.mem_bytes();
+    eprintln!(
+        "{}: voxel size {:.6}, {} active voxels in {} leaves, {} field evaluations ({:.2} per active voxel), {:.2} s",
+        src.name,
+        opts.voxel_size,
+        active,
+        ls.surface.leaf_count(),
+        counters.field_evaluations,
+        counters.field_evaluations as f64 / active as f64,
+        t0.elapsed().as_secs_f64()
+    );
+    if let Some(path) = &a.report {
+        let report = Report {
+            model: src.name.clone(),
+            resolution: a.voxel_size.is_none().then_some(a.res),
+            voxel_size: opts.voxel_size,
+            band_voxels: opts.band,
+            seed: a.seed,
+            threads: rayon::current_num_threads(),
+            bbox_min: bbox.min.to_array(),
+            bbox_max: bbox.max.to_array(),
+            active_voxels: active,
+            leaf_count: ls.surface.leaf_count(),
+            primitive_count: model.primitive_count(),
+            node_count: model.node_count(),
+            field_evaluations: counters.field_evaluations,
+            dense_evaluations: dense,
+            primitive_evaluations: counters.primitive_evaluations,
+            supporting_primitives_per_evaluation: counters.supporting_per_evaluation(),
+            primitives_per_evaluation: counters.primitives_per_evaluation(),
+            surface_mem_bytes: mem,
+            bytes_per_active_voxel: mem as f64 / active as f64,
+            counters,
+            timings: Timings {
+                compile: t_compile,
+                bounds: t_bounds,
+                sample: t_sample,
+                level_set: t_ls,
+                total: t0.elapsed().as_secs_f64(),
+            },
+            peak_rss_bytes: super::peak_rss_bytes(),
+            grids: vec!["surface", "color", "part"],
+            outputs,
+        };
+        super::write_json(path, &report)?;
+    }
+    Ok(())
+}
