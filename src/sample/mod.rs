@@ -73,16 +73,18 @@ impl SampleOptions {
         if !(2..=1 << 20).contains(&res) {
             return Err(SampleError::BadOption(format!("the resolution must be within [2, 1048576], got {res}")));
         }
-        let b = model_box(model)?;
+        // The box within 1/8 voxel: first coarsely (cheap), then to the resolution asked.
+        let s = model.support();
+        let coarse = model_box(model, (s.max - s.min).max_element() / 256.0)?;
+        let side = (coarse.max - coarse.min).max_element();
+        let b = model_box(model, side / (8.0 * res as f32))?;
         let side = (b.max - b.min).max_element() as f64;
         SampleOptions::new(side / res as f64, band)
     }
 }
 
-/// The surface box used for `--res` and reports (within 1/4096 of the support's size).
-pub fn model_box(model: &Model) -> Result<Aabb, SampleError> {
-    let s = model.support();
-    let tol = (s.max - s.min).max_element() / 4096.0;
+/// A box holding the model's surface, exceeding it by at most `tol` per side.
+pub fn model_box(model: &Model, tol: f32) -> Result<Aabb, SampleError> {
     surface_box(model, tol).ok_or(SampleError::EmptySurface)
 }
 
@@ -105,8 +107,8 @@ pub struct Sampled {
 
 /// Samples `model` adaptively (see the module doc).
 pub fn sample(model: &Model, opts: &SampleOptions) -> Result<Sampled, SampleError> {
-    let b = model_box(model)?;
     let h = opts.voxel_size;
+    let b = model_box(model, h as f32)?;
     let band = opts.band * h;
     let to_i = |v: f32, up: bool| {
         let x = v as f64 / h;
