@@ -87,11 +87,11 @@ fn build(a: &Args) -> Result<()> {
     let src = super::load_model(&a.model)?;
     let model = Model::compile(&src.root).with_context(|| format!("cannot compile the model {}", a.model))?;
     let t_compile = t0.elapsed().as_secs_f64();
-    let bbox = model_box(&model)?;
     let opts = match a.voxel_size {
         Some(h) => SampleOptions::new(h, a.band)?,
         None => SampleOptions::for_resolution(&model, a.res, a.band)?,
     };
+    let bbox = model_box(&model, (opts.voxel_size / 8.0) as f32)?;
     let opts = SampleOptions {
         sub_leaf: !a.no_sub_leaf,
         ..opts
