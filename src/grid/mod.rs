@@ -38,13 +38,15 @@
 //!
 //! # Dependencies
 //! This module depends on nothing of Whorl's other modules (no `blobtree`, no `sample`, no
-//! `io`, no `level_set`): only `glam`, `rayon` and `serde`. The transform ([`Transform`]) is
+//! `io`, no `level_set`): only `glam`, `rayon`, `serde` and the `fast-marching` crate, whose
+//! `Domain` trait the grid implements ([`SparseDomain`]). The transform ([`Transform`]) is
 //! not part of the tree.
 
 #![warn(missing_docs)]
 
 pub mod accessor;
 pub mod coord;
+pub mod domain;
 pub mod internal;
 pub mod iter;
 pub mod leaf;
@@ -59,6 +61,7 @@ pub mod value;
 mod tests;
 
 pub use accessor::{Accessor, AccessorMut};
+pub use domain::SparseDomain;
 pub use coord::{
     Coord, INTERNAL16_DIM, INTERNAL16_SIZE, INTERNAL32_DIM, INTERNAL32_SIZE, LEAF_DIM, LEAF_SIZE,
     TileLevel, internal16_offset, internal16_origin, internal32_offset, internal32_origin,

@@ -6,10 +6,8 @@
 //! inside tiles −background; background = band·h. Its colour and part grids share the
 //! surface's topology (same leaves, same active masks).
 
-mod domain;
 mod redistance;
 
-pub use domain::SparseDomain;
 pub use redistance::{NarrowBandOptions, narrow_band};
 
 use crate::grid::Grid;

@@ -7,8 +7,7 @@ use fast_marching::{InitMethod, Options, Order};
 use rayon::prelude::*;
 
 use super::LevelSet;
-use super::domain::SparseDomain;
-use crate::grid::{Grid, LEAF_SIZE, Leaf, LeafMask, TileLevel};
+use crate::grid::{Grid, SparseDomain, LEAF_SIZE, Leaf, LeafMask, TileLevel};
 use crate::sample::Sampled;
 
 /// Options of [`narrow_band`].

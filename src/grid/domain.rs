@@ -1,7 +1,7 @@
-//! The sparse grid as a fast-marching domain: voxel `offset` of leaf `i` is node
+//! The sparse grid as a fast-marching domain (the `fast-marching` crate's `Domain` trait): voxel `offset` of leaf `i` is node
 //! `i * 512 + offset`; neighbours cross leaf faces through a precomputed table.
 
-use crate::grid::{Grid, GridValue, LeafNeighbors};
+use super::{Grid, GridValue, LeafNeighbors};
 
 /// A [`fast_marching::Domain`] over the leaves of a grid (fixed topology).
 pub struct SparseDomain {
