@@ -50,6 +50,7 @@ pub mod domain;
 pub mod internal;
 pub mod iter;
 pub mod leaf;
+pub mod level_set;
 pub mod linear;
 pub mod mask;
 mod sparse;

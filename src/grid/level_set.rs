@@ -1,0 +1,31 @@
+//! The narrow-band level set as data: a signed-distance grid with its attribute grids.
+
+use super::Grid;
+
+/// A narrow-band level set with its attribute grids.
+///
+/// A valid narrow band: signed distance in world units, negative inside; active voxels
+/// exactly those with |φ| < band·h; inactive leaf voxels ±background by side; inside tiles
+/// −background; background = band·h. The colour and part grids share the surface's
+/// topology (same leaves, same active masks). Algorithms that build one live in
+/// `crate::level_set`.
+#[derive(Debug, Clone)]
+pub struct LevelSet {
+    /// Signed distance (see the type doc).
+    pub surface: Grid<f32>,
+    /// Linear RGB colour, extended off the surface along the distance.
+    pub color: Grid<[f32; 3]>,
+    /// Part id, extended by nearest upwind neighbour.
+    pub part: Grid<i32>,
+    /// Voxel size h.
+    pub voxel_size: f64,
+    /// Half width of the band in voxels.
+    pub band: f64,
+}
+
+impl LevelSet {
+    /// The background value, band·h.
+    pub fn background(&self) -> f32 {
+        (self.band * self.voxel_size) as f32
+    }
+}
