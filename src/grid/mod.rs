@@ -51,6 +51,7 @@ pub mod internal;
 pub mod iter;
 pub mod leaf;
 pub mod level_set;
+pub mod level_set;
 pub mod linear;
 pub mod mask;
 mod sparse;
@@ -71,6 +72,7 @@ pub use coord::{
 pub use internal::{Internal16Ref, Internal32Ref, Tile};
 pub use iter::{LeafIndices, TileEntry};
 pub use leaf::{Leaf, LeafMut};
+pub use level_set::LevelSet;
 pub use linear::LeafNeighbors;
 pub use mask::{Internal16Mask, Internal32Mask, LeafMask, Mask, MaskOnes};
 pub use transform::Transform;
