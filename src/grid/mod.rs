@@ -51,7 +51,6 @@ pub mod internal;
 pub mod iter;
 pub mod leaf;
 pub mod level_set;
-pub mod level_set;
 pub mod linear;
 pub mod mask;
 mod sparse;
