@@ -2,6 +2,7 @@
 //! ([`narrow_band`]), and later thickness measurement. The [`LevelSet`] type itself (a valid
 //! narrow band with its attribute grids) lives in [`crate::grid`].
 
+mod blocks;
 mod redistance;
 
 pub use crate::grid::LevelSet;

@@ -7,7 +7,7 @@ use fast_marching::{InitMethod, Options, Order};
 use rayon::prelude::*;
 
 use super::LevelSet;
-use crate::grid::{Grid, SparseDomain, LEAF_SIZE, Leaf, LeafMask, TileLevel};
+use crate::grid::{Grid, LEAF_SIZE, Leaf, LeafMask, SparseDomain, TileLevel};
 use crate::sample::Sampled;
 
 /// Options of [`narrow_band`].
@@ -15,11 +15,17 @@ use crate::sample::Sampled;
 pub struct NarrowBandOptions {
     /// Finite-difference order of the march (default second).
     pub order: Order,
+    /// March each 128³ block with a one-leaf halo on its own, in parallel (default), instead
+    /// of one global march. Both give the same values (see `blocks`).
+    pub blocked: bool,
 }
 
 impl Default for NarrowBandOptions {
     fn default() -> Self {
-        NarrowBandOptions { order: Order::Second }
+        NarrowBandOptions {
+            order: Order::Second,
+            blocked: true,
+        }
     }
 }
 
@@ -31,8 +37,9 @@ impl Default for NarrowBandOptions {
 pub fn narrow_band(s: Sampled, opts: &NarrowBandOptions) -> LevelSet {
     let h = s.options.voxel_size;
     let bg = (s.options.band * h) as f32;
-    let Sampled { phi, color, part, .. } = s;
-    let domain = SparseDomain::new(&phi);
+    let Sampled {
+        phi, color, part, ..
+    } = s;
     let n = phi.linear_len();
     let mut values = vec![0.0f32; n];
     let mut col = vec![[0.0f32; 3]; n];
@@ -52,7 +59,20 @@ pub fn narrow_band(s: Sampled, opts: &NarrowBandOptions) -> LevelSet {
         .with_max_distance(bg)
         .with_far_value(bg)
         .with_init(InitMethod::CrossingsAndSlopes);
-    fast_marching::redistance_with(&domain, &mut values, &fm, (&mut col[..], &mut prt[..]));
+    if opts.blocked {
+        super::blocks::redistance_blocks(
+            &phi,
+            super::blocks::Arrays {
+                phi: &mut values,
+                color: &mut col,
+                part: &mut prt,
+            },
+            &fm,
+        );
+    } else {
+        let domain = SparseDomain::new(&phi);
+        fast_marching::redistance_with(&domain, &mut values, &fm, (&mut col[..], &mut prt[..]));
+    }
     // Back into leaves: active where |φ| < band·h; others ±background.
     let leaves: Vec<(Option<Box<Leaf<f32>>>, bool)> = (0..phi.leaf_count())
         .into_par_iter()
@@ -119,5 +139,53 @@ pub fn narrow_band(s: Sampled, opts: &NarrowBandOptions) -> LevelSet {
         part: part_out,
         voxel_size: h,
         band: bg as f64 / h,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::blobtree::Model;
+    use crate::sample::{SampleOptions, sample};
+
+    /// Blocked marching gives the global march's values (the halo covers every dependency);
+    /// heap ties broken by different node numbers may change the last bit of a few voxels.
+    #[test]
+    fn blocks_match_the_global_march() {
+        for (name, res) in [("torus", 160), ("helix-200", 200)] {
+            let m = Model::compile(&crate::models::builtin(name).unwrap()).unwrap();
+            let o = SampleOptions::for_resolution(&m, res, 3.0).unwrap();
+            let blocked = narrow_band(sample(&m, &o).unwrap(), &NarrowBandOptions::default());
+            let global = narrow_band(
+                sample(&m, &o).unwrap(),
+                &NarrowBandOptions {
+                    blocked: false,
+                    ..Default::default()
+                },
+            );
+            assert!(blocked.surface.leaf_count() > 64, "{name}: several blocks");
+            assert_eq!(blocked.surface.leaf_count(), global.surface.leaf_count());
+            let mut differ = 0usize;
+            let mut max = 0.0f32;
+            for (a, b) in blocked.surface.leaves().zip(global.surface.leaves()) {
+                assert_eq!(a.origin(), b.origin());
+                for k in 0..LEAF_SIZE {
+                    if a.get(k).to_bits() != b.get(k).to_bits() {
+                        differ += 1;
+                        max = max.max((a.get(k) - b.get(k)).abs());
+                    }
+                }
+                assert_eq!(a.value_mask(), b.value_mask(), "{name}: active masks");
+            }
+            let h = o.voxel_size as f32;
+            assert!(
+                max <= 1e-5 * h,
+                "{name}: {differ} voxels differ, by up to {max}"
+            );
+            assert!(
+                differ * 1000 <= blocked.surface.active_voxel_count() as usize,
+                "{name}: {differ} differ"
+            );
+        }
     }
 }
