@@ -7,13 +7,16 @@
 //! result depends only on the input values of the block and its halo, never on scheduling:
 //! the output is identical at any thread count.
 
-use fast_marching::{Domain, Extension, Marcher, Options};
+use fast_marching::{Domain, Marcher, Options};
 use glam::IVec3;
 use rayon::prelude::*;
 
 use crate::grid::{Grid, LEAF_DIM, LEAF_SIZE, internal16_origin};
 
 const NONE: u32 = u32::MAX;
+
+/// One block's result: its own leaf indices and their marched values.
+type BlockResult = (Vec<usize>, Vec<f32>, Vec<[f32; 3]>, Vec<i32>);
 
 /// A domain over a list of leaves with a neighbour table in local leaf indices.
 struct LocalDomain {
@@ -72,7 +75,7 @@ pub(crate) fn redistance_blocks<T: crate::grid::GridValue>(
     let src_col: &[[f32; 3]] = arrays.color;
     let src_part: &[i32] = arrays.part;
     // Each block marches on copies; results are collected, then written back.
-    let results: Vec<(Vec<usize>, Vec<f32>, Vec<[f32; 3]>, Vec<i32>)> = blocks
+    let results: Vec<BlockResult> = blocks
         .par_iter()
         .map_init(Marcher::new, |marcher, &(b0, b1)| {
             let own: Vec<usize> = keyed[b0..b1].iter().map(|&(_, li)| li).collect();
@@ -133,7 +136,6 @@ pub(crate) fn redistance_blocks<T: crate::grid::GridValue>(
             }
             let domain = LocalDomain { table };
             let ext = (&mut col[..], &mut part[..]);
-            debug_assert!(<(&mut [[f32; 3]], &mut [i32]) as Extension>::ACTIVE);
             marcher.redistance(&domain, &mut phi, fm, ext);
             let keep = own.len() * LEAF_SIZE;
             phi.truncate(keep);
