@@ -27,12 +27,18 @@ pub struct Bound {
 impl Model {
     /// The interval of the whole model's field over `b`.
     pub fn interval(&self, b: &Aabb) -> Interval {
-        *self.bounds(self.program(), b).last().expect("non-empty program")
+        *self
+            .bounds(self.program(), b)
+            .last()
+            .expect("non-empty program")
     }
 
     /// Per instruction of `program`, an interval containing its field over `b`.
     pub fn bounds(&self, program: &Program, b: &Aabb) -> Vec<Interval> {
-        self.bounds_detailed(program, b).into_iter().map(|x| x.interval).collect()
+        self.bounds_detailed(program, b)
+            .into_iter()
+            .map(|x| x.interval)
+            .collect()
     }
 
     /// Per instruction of `program`, the interval and local Lipschitz constant over `b`.
@@ -45,14 +51,35 @@ impl Model {
         if lipschitz_ok {
             ev.run_recording(self, program, c, &mut centre);
         }
-        // Slot boxes.
+        // Per slot, two enclosures of the query region: a box and a ball (a ball maps to a
+        // ball under rotations, so chains of rotated warps do not inflate it), and a bound on
+        // ‖∂(slot point)/∂(world point)‖ over the region.
         let mut boxes = Vec::with_capacity(program.slot_count());
+        let mut balls = Vec::with_capacity(program.slot_count());
+        let mut jac = Vec::with_capacity(program.slot_count());
         boxes.push(*b);
+        balls.push((c, h));
+        jac.push(1.0f32);
         for sr in &program.spaces {
             let sp = &self.spaces[sr.space as usize];
-            let pre = boxes[sr.parent as usize].transformed(&sp.pre);
+            let p = sr.parent as usize;
+            let pre = boxes[p].transformed(&sp.pre);
             let inv = sp.warp.inverse_box(&pre).unwrap_or(sp.inner_support);
-            boxes.push(inv);
+            let (bc, br) = balls[p];
+            let pc = sp.pre.transform_point3a(bc);
+            let pr = br * sp.pre_norm + rounding_margin(pc.abs().max_element());
+            match sp.warp.inverse_ball(pc, pr) {
+                Some((ic, ir, l)) => {
+                    boxes.push(inv.intersection(&Aabb::from_center(ic, Vec3A::splat(ir))));
+                    balls.push((ic, ir));
+                    jac.push(jac[p] * sp.pre_norm * l);
+                }
+                None => {
+                    boxes.push(inv);
+                    balls.push((inv.center(), inv.half_diagonal()));
+                    jac.push(jac[p] * sp.pre_norm * sp.global_jacobian);
+                }
+            }
         }
         let mut stack: Vec<Bound> = Vec::with_capacity(program.max_stack());
         let mut out = Vec::with_capacity(program.len());
@@ -71,7 +98,13 @@ impl Model {
                         }
                     } else {
                         let lb = sb.transformed(&pr.to_local);
-                        let (dmin, dmax) = pr.shape.distance_range(&lb);
+                        let (mut dmin, mut dmax) = pr.shape.distance_range(&lb);
+                        let (bc, br) = balls[slot as usize];
+                        let lc = pr.to_local.transform_point3a(bc);
+                        let lr = br * pr.local_norm;
+                        let dc = pr.shape.distance(lc);
+                        dmin = dmin.max(dc - lr);
+                        dmax = dmax.min(dc + lr).max(dmin);
                         let mag = lb.min.abs().max(lb.max.abs()).max_element();
                         let eps = 2.0 * rounding_margin(mag.max(pr.scale));
                         let (dmin, dmax) = ((dmin - eps).max(0.0), dmax + eps);
@@ -89,10 +122,16 @@ impl Model {
                                 lo = (lo - 1e-6 * pr.strength).max(0.0);
                                 hi += 1e-6 * pr.strength;
                             }
-                            let slope = pr.falloff.slope_bound(dmin as f64, dmax as f64, pr.r as f64) as f32;
+                            let slope =
+                                pr.falloff
+                                    .slope_bound(dmin as f64, dmax as f64, pr.r as f64)
+                                    as f32;
                             Bound {
                                 interval: Interval::new(lo, hi),
-                                lipschitz: pr.strength * slope * pr.chain_norm * (1.0 + 1e-5),
+                                lipschitz: pr.strength
+                                    * slope
+                                    * (pr.local_norm * jac[slot as usize]).min(pr.chain_norm)
+                                    * (1.0 + 1e-5),
                             }
                         }
                     }
@@ -118,7 +157,11 @@ impl Model {
                 Op::Ricci { n, int_n } => {
                     let pw = |f: f32| {
                         let f = f.max(0.0);
-                        if int_n > 0 { f.powi(int_n as i32) } else { f.powf(n) }
+                        if int_n > 0 {
+                            f.powi(int_n as i32)
+                        } else {
+                            f.powf(n)
+                        }
                     };
                     let root = |s: f32| match int_n {
                         1 => s,
@@ -126,19 +169,32 @@ impl Model {
                         3 => s.cbrt(),
                         _ => s.powf(1.0 / n),
                     };
+                    // The evaluator's max-scaled form m·(Σ (f/m)ⁿ)^(1/n) (no underflow), on
+                    // each end; the same scaling for the ℓⁿ norm of the Lipschitz constants.
+                    let scale = |m: f32| if int_n == 1 || m == 0.0 { 1.0 } else { m };
+                    let mlo = scale(kids.iter().fold(0.0f32, |m, k| m.max(k.interval.lo)));
+                    let mhi = scale(kids.iter().fold(0.0f32, |m, k| m.max(k.interval.hi)));
+                    let ml = kids.iter().fold(0.0f32, |m, k| m.max(k.lipschitz));
                     let mut slo = 0.0f32;
                     let mut shi = 0.0f32;
                     let mut sl = 0.0f32;
                     for k in kids {
-                        slo += pw(k.interval.lo);
-                        shi += pw(k.interval.hi);
-                        sl += k.lipschitz.powf(n);
+                        slo += pw(k.interval.lo / mlo);
+                        shi += pw(k.interval.hi / mhi);
+                        if ml > 0.0 {
+                            sl += (k.lipschitz / ml).powf(n);
+                        }
                     }
-                    // powf and cbrt are faithfully rounded, not monotone by contract: a margin.
-                    let (lo, hi) = (root(slo), root(shi));
+                    // powf and cbrt are faithfully rounded, not monotone by contract, and the
+                    // scaling rounds: a margin.
+                    let (lo, hi) = (mlo * root(slo), mhi * root(shi));
                     Bound {
-                        interval: Interval::new((lo * (1.0 - 4e-7)).max(0.0), hi * (1.0 + 4e-7)),
-                        lipschitz: sl.powf(1.0 / n) * (1.0 + 1e-5),
+                        interval: Interval::new((lo * (1.0 - 1e-6)).max(0.0), hi * (1.0 + 1e-6)),
+                        lipschitz: if ml.is_finite() {
+                            ml * sl.powf(1.0 / n) * (1.0 + 1e-5)
+                        } else {
+                            ml
+                        },
                     }
                 }
                 Op::Union | Op::Intersection => {
@@ -216,7 +272,10 @@ impl Model {
 
     /// The root's interval and local Lipschitz constant over `b`.
     pub fn bound(&self, program: &Program, b: &Aabb) -> Bound {
-        *self.bounds_detailed(program, b).last().expect("non-empty program")
+        *self
+            .bounds_detailed(program, b)
+            .last()
+            .expect("non-empty program")
     }
 
     /// A safe step for sphere tracing from `p`: no surface lies within the returned distance

@@ -64,6 +64,8 @@ pub struct Evaluator {
     /// Σ of positive weights and of weighted colours, per point (attribute scratch).
     w: Vec<f32>,
     wc: Vec<Vec3A>,
+    /// The largest child field per point (⊕n attribute scratch).
+    m: Vec<f32>,
     /// Primitive evaluations performed (points × primitives), for the sampler's counters.
     pub primitive_evaluations: u64,
     /// Of those, the ones with a non-zero field: the point lay in the primitive's support.
@@ -104,11 +106,19 @@ impl Evaluator {
             grow(&mut self.part, stack, 0);
             grow(&mut self.w, n, 0.0);
             grow(&mut self.wc, n, Vec3A::ZERO);
+            grow(&mut self.m, n, 1.0);
         }
     }
 
     /// Evaluates `program` at every point, writing `out` (resized to the point count).
-    pub fn eval_batch(&mut self, model: &Model, program: &Program, points: &[Vec3A], want: Want, out: &mut Batch) {
+    pub fn eval_batch(
+        &mut self,
+        model: &Model,
+        program: &Program,
+        points: &[Vec3A],
+        want: Want,
+        out: &mut Batch,
+    ) {
         let n = points.len();
         out.field.resize(n, 0.0);
         if want.gradient {
@@ -142,15 +152,29 @@ impl Evaluator {
         self.run(model, program, &[p], want);
         Sample {
             field: self.f[0],
-            gradient: if want.gradient { self.g[0] } else { Vec3A::ZERO },
-            color: if want.attributes { self.c[0] } else { Vec3A::ZERO },
+            gradient: if want.gradient {
+                self.g[0]
+            } else {
+                Vec3A::ZERO
+            },
+            color: if want.attributes {
+                self.c[0]
+            } else {
+                Vec3A::ZERO
+            },
             part: if want.attributes { self.part[0] } else { 0 },
         }
     }
 
     /// Runs the program; results are left at stack level 0. `record` (if given) receives
     /// every instruction's field value at point 0 (used by the Lipschitz bounds).
-    pub(crate) fn run_recording(&mut self, model: &Model, program: &Program, p: Vec3A, record: &mut Vec<f32>) {
+    pub(crate) fn run_recording(
+        &mut self,
+        model: &Model,
+        program: &Program,
+        p: Vec3A,
+        record: &mut Vec<f32>,
+    ) {
         record.clear();
         self.run_inner(model, program, &[p], Want::FIELD, Some(record));
     }
@@ -185,7 +209,9 @@ impl Evaluator {
                 let (jsrc, jdst) = self.jac.split_at_mut(slot * n);
                 let jsrc = &jsrc[sr.parent as usize * n..sr.parent as usize * n + n];
                 for i in 0..n {
-                    let (q, j) = sp.warp.inverse_with_jacobian(sp.pre.transform_point3a(src[i]));
+                    let (q, j) = sp
+                        .warp
+                        .inverse_with_jacobian(sp.pre.transform_point3a(src[i]));
                     dst[i] = q;
                     jdst[i] = j * lin * jsrc[i];
                 }
@@ -215,7 +241,11 @@ impl Evaluator {
                             let (val, dq) = pr.falloff.value_and_dq(q);
                             f[i] = pr.strength * val;
                             let gl = pr.grad_back * (v * (dq * scale));
-                            g[i] = if slot == 0 { gl } else { jac[i].transpose() * gl };
+                            g[i] = if slot == 0 {
+                                gl
+                            } else {
+                                jac[i].transpose() * gl
+                            };
                         }
                     } else {
                         for i in 0..n {
@@ -223,7 +253,8 @@ impl Evaluator {
                             f[i] = pr.strength * pr.falloff.value(v.length_squared() * pr.inv_r2);
                         }
                     }
-                    self.supporting_primitives += self.f[o..o + n].iter().filter(|&&v| v > 0.0).count() as u64;
+                    self.supporting_primitives +=
+                        self.f[o..o + n].iter().filter(|&&v| v > 0.0).count() as u64;
                     if want.attributes {
                         self.c[o..o + n].fill(pr.color);
                         self.part[o..o + n].fill(pr.part);
@@ -246,7 +277,7 @@ impl Evaluator {
                 Op::Sum => {
                     let b = top - a;
                     if want.attributes {
-                        self.blend_attributes(b, a, |f| if f > 0.0 { f } else { 0.0 });
+                        self.blend_attributes(b, a, false, |f| if f > 0.0 { f } else { 0.0 });
                     }
                     self.accumulate(b, a, want.gradient);
                     top = b + 1;
@@ -255,16 +286,30 @@ impl Evaluator {
                     let b = top - a;
                     let pw = move |f: f32| -> f32 {
                         let f = f.max(0.0);
-                        if int_n > 0 { f.powi(int_n as i32) } else { f.powf(e) }
+                        if int_n > 0 {
+                            f.powi(int_n as i32)
+                        } else {
+                            f.powf(e)
+                        }
                     };
                     if want.attributes {
-                        self.blend_attributes(b, a, pw);
+                        self.blend_attributes(b, a, true, pw);
                     }
                     let inv = 1.0 / e;
                     for i in 0..n {
+                        // m·(Σ (f_j/m)ⁿ)^(1/n) with m = max f_j (1 for n = 1): the same norm,
+                        // but f_jⁿ cannot underflow (in f32 0.2⁶⁴ is 0, so the plain form made
+                        // the field of small children jump to 0).
+                        let mut m = 0.0f32;
+                        for j in 0..a {
+                            m = m.max(self.f[(b + j) * n + i]);
+                        }
+                        if int_n == 1 || m == 0.0 {
+                            m = 1.0;
+                        }
                         let mut s = 0.0f32;
                         for j in 0..a {
-                            s += pw(self.f[(b + j) * n + i]);
+                            s += pw(self.f[(b + j) * n + i] / m);
                         }
                         let root = match int_n {
                             1 => s,
@@ -276,9 +321,13 @@ impl Evaluator {
                             let mut gs = Vec3A::ZERO;
                             if s > 0.0 {
                                 for j in 0..a {
-                                    let fj = self.f[(b + j) * n + i];
+                                    let fj = self.f[(b + j) * n + i] / m;
                                     if fj > 0.0 {
-                                        let d = if int_n > 0 { fj.powi(int_n as i32 - 1) } else { fj.powf(e - 1.0) };
+                                        let d = if int_n > 0 {
+                                            fj.powi(int_n as i32 - 1)
+                                        } else {
+                                            fj.powf(e - 1.0)
+                                        };
                                         gs += self.g[(b + j) * n + i] * d;
                                     }
                                 }
@@ -286,7 +335,7 @@ impl Evaluator {
                             }
                             self.g[b * n + i] = gs;
                         }
-                        self.f[b * n + i] = root;
+                        self.f[b * n + i] = m * root;
                     }
                     top = b + 1;
                 }
@@ -304,7 +353,11 @@ impl Evaluator {
                                 _ => 1.0 - fj < best,
                             };
                             if better {
-                                best = if matches!(kind, Op::Difference) { 1.0 - fj } else { fj };
+                                best = if matches!(kind, Op::Difference) {
+                                    1.0 - fj
+                                } else {
+                                    fj
+                                };
                                 win = j;
                             }
                         }
@@ -313,7 +366,11 @@ impl Evaluator {
                             let src = (b + win) * n + i;
                             if want.gradient {
                                 let g = self.g[src];
-                                self.g[b * n + i] = if matches!(kind, Op::Difference) { -g } else { g };
+                                self.g[b * n + i] = if matches!(kind, Op::Difference) {
+                                    -g
+                                } else {
+                                    g
+                                };
                             }
                             if want.attributes && !matches!(kind, Op::Difference) {
                                 self.c[b * n + i] = self.c[src];
@@ -362,7 +419,11 @@ impl Evaluator {
                                     bp = self.part[idx];
                                 }
                             }
-                            self.c[b * n + i] = if w > 0.0 { wc / w } else { self.c[(b + best_g[0] as usize) * n + i] };
+                            self.c[b * n + i] = if w > 0.0 {
+                                wc / w
+                            } else {
+                                self.c[(b + best_g[0] as usize) * n + i]
+                            };
                             self.part[b * n + i] = bp;
                         }
                         self.f[b * n + i] = best;
@@ -400,16 +461,32 @@ impl Evaluator {
         }
     }
 
-    /// Weighted colour and largest-child part of levels b..b+a into level b.
-    fn blend_attributes(&mut self, b: usize, a: usize, weight: impl Fn(f32) -> f32) {
+    /// Weighted colour and largest-child part of levels b..b+a into level b. With `scaled`
+    /// the weights are taken of f_j/m, m the largest child field at the point: the same
+    /// normalised weights, but ⊕n's f_jⁿ alone underflows for small fields.
+    fn blend_attributes(&mut self, b: usize, a: usize, scaled: bool, weight: impl Fn(f32) -> f32) {
         let n = self.n;
-        let (w, wc) = (&mut self.w[..n], &mut self.wc[..n]);
+        let (w, wc, m) = (&mut self.w[..n], &mut self.wc[..n], &mut self.m[..n]);
         w.fill(0.0);
         wc.fill(Vec3A::ZERO);
+        if scaled {
+            m.fill(0.0);
+            for j in 0..a {
+                let o = (b + j) * n;
+                for (mi, &f) in m.iter_mut().zip(&self.f[o..o + n]) {
+                    *mi = mi.max(f);
+                }
+            }
+            for v in m.iter_mut() {
+                if *v == 0.0 {
+                    *v = 1.0;
+                }
+            }
+        }
         for j in 0..a {
             let o = (b + j) * n;
             for i in 0..n {
-                let wt = weight(self.f[o + i]);
+                let wt = if scaled { weight(self.f[o + i] / m[i]) } else { weight(self.f[o + i]) };
                 w[i] += wt;
                 wc[i] += self.c[o + i] * wt;
             }
@@ -441,7 +518,9 @@ fn grow<T: Copy>(v: &mut Vec<T>, n: usize, fill: T) {
 impl Model {
     /// The field at `p` (allocates scratch; use an [`Evaluator`] in loops).
     pub fn field(&self, p: Vec3A) -> f32 {
-        Evaluator::new().eval_point(self, self.program(), p, Want::FIELD).field
+        Evaluator::new()
+            .eval_point(self, self.program(), p, Want::FIELD)
+            .field
     }
 
     /// Field, gradient, colour and part at `p`.

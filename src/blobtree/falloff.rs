@@ -56,8 +56,9 @@ impl Falloff {
                 t * t * t
             }
             Falloff::Soft => {
-                // 1 − (4/9)q³ + (17/9)q² − (22/9)q, Horner form.
-                1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * (4.0 / 9.0)))
+                // 1 − (4/9)q³ + (17/9)q² − (22/9)q, Horner form. It is (1 − q)²(1 − 4q/9) ≥ 0,
+                // but in f32 it rounds to values down to −1.2e-7 just below q = 1: clamp.
+                (1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * (4.0 / 9.0)))).max(0.0)
             }
         }
     }
@@ -129,7 +130,10 @@ mod tests {
         let q = (w.iso_u() * w.iso_u()) as f32;
         assert!((w.value(q) - 0.5).abs() < 1e-6);
         let s = Falloff::Soft;
-        assert!((s.value(0.25) - 0.5).abs() < 1e-6, "soft objects cross 0.5 at u = 1/2");
+        assert!(
+            (s.value(0.25) - 0.5).abs() < 1e-6,
+            "soft objects cross 0.5 at u = 1/2"
+        );
     }
 
     #[test]

@@ -57,6 +57,8 @@ pub struct Prim {
     pub part: i32,
     /// ‖∂(local point)/∂(world point)‖₂ bound over the support (affine and warp chain).
     pub chain_norm: f32,
+    /// ‖∂(local point)/∂(space point)‖₂: the norm of `to_local`'s linear part.
+    pub local_norm: f32,
     /// Local-frame rounding scale (for interval margins).
     pub scale: f32,
 }
@@ -72,6 +74,10 @@ pub struct Space {
     pub warp: Warp,
     /// The union of the supports of the primitives inside, in this space's coordinates.
     pub inner_support: Aabb,
+    /// ‖pre‖₂: the norm of `pre`'s linear part.
+    pub pre_norm: f32,
+    /// sup ‖J_{D⁻¹}‖ over `inner_support` (the fallback when a query region has no local bound).
+    pub global_jacobian: f32,
 }
 
 /// A compiled BlobTree: immutable, shareable between threads.
@@ -114,6 +120,8 @@ impl Model {
                 pre: Affine3A::IDENTITY,
                 warp: Warp::Twist { k: 0.0 },
                 inner_support: Aabb::EVERYTHING,
+                pre_norm: 1.0,
+                global_jacobian: 1.0,
             }],
             space_up: vec![Affine3A::IDENTITY],
             instrs: Vec::new(),
@@ -214,7 +222,15 @@ impl Builder {
                 falloff,
                 color,
                 part,
-            } => self.primitive(skeleton, radius.get(), strength.get(), *falloff, color.get(), *part, ctx),
+            } => self.primitive(
+                skeleton,
+                radius.get(),
+                strength.get(),
+                *falloff,
+                color.get(),
+                *part,
+                ctx,
+            ),
             Node::Union { children } => self.nary(Op::Union, children, ctx),
             Node::Intersection { children } => self.nary(Op::Intersection, children, ctx),
             Node::Difference { children } => self.nary(Op::Difference, children, ctx),
@@ -267,10 +283,16 @@ impl Builder {
             Node::Translate { offset, child } => {
                 self.affine(DAffine3::from_translation(offset.dvec()), child, ctx)
             }
-            Node::Scale { factors, child } => {
-                self.affine(DAffine3::from_scale(DVec3::from_array(factors.0)), child, ctx)
-            }
-            Node::Rotate { degrees, axis, child } => self.affine(
+            Node::Scale { factors, child } => self.affine(
+                DAffine3::from_scale(DVec3::from_array(factors.0)),
+                child,
+                ctx,
+            ),
+            Node::Rotate {
+                degrees,
+                axis,
+                child,
+            } => self.affine(
                 DAffine3::from_axis_angle(axis.unit(), degrees.get().to_radians()),
                 child,
                 ctx,
@@ -317,6 +339,8 @@ impl Builder {
             pre: to_f32(&ctx.to_local),
             warp,
             inner_support: Aabb::EMPTY,
+            pre_norm: spectral_norm(&ctx.to_local.matrix3) as f32 * (1.0 + 1e-6),
+            global_jacobian: f32::INFINITY,
         });
         self.space_up.push(to_f32(&ctx.to_local.inverse()));
         self.node(
@@ -338,7 +362,9 @@ impl Builder {
         let _ = first;
         let boxes: Vec<Aabb> = kids.iter().map(|&k| self.instrs[k].support).collect();
         let support = match op {
-            Op::Intersection => boxes.iter().fold(Aabb::EVERYTHING, |a, b| a.intersection(b)),
+            Op::Intersection => boxes
+                .iter()
+                .fold(Aabb::EVERYTHING, |a, b| a.intersection(b)),
             Op::Difference => boxes[0],
             _ => boxes.iter().fold(Aabb::EMPTY, |a, b| a.union(b)),
         };
@@ -439,7 +465,11 @@ impl Builder {
         let r = visible / falloff.iso_u();
         let to_local = to_f32(&ctx.to_local);
         let local_support = shape.reach_box(r as f32 * (1.0 + 1e-6));
-        let scale = local_support.min.abs().max(local_support.max.abs()).max_element();
+        let scale = local_support
+            .min
+            .abs()
+            .max(local_support.max.abs())
+            .max_element();
         // Up to the primitive's space, then up the warp chain to world.
         let inv = to_f32(&ctx.to_local.inverse());
         let mut support = local_support.transformed(&inv);
@@ -447,7 +477,10 @@ impl Builder {
         while s != 0 {
             let sp = &mut self.spaces[s as usize];
             sp.inner_support = sp.inner_support.union(&support);
-            support = sp.warp.forward_box(&support).transformed(&self.space_up[s as usize]);
+            support = sp
+                .warp
+                .forward_box(&support)
+                .transformed(&self.space_up[s as usize]);
             s = sp.parent;
         }
         let lin = ctx.to_local.matrix3;
@@ -463,17 +496,21 @@ impl Builder {
             color: Vec3A::from(DVec3::from_array(color).as_vec3()),
             part,
             chain_norm: spectral_norm(&lin) as f32 * (1.0 + 1e-6),
+            local_norm: spectral_norm(&lin) as f32 * (1.0 + 1e-6),
             scale: scale.max(1.0),
         };
         self.prims.push(prim);
-        let lip = (strength * falloff.max_slope() / r) as f32 * self.prims.last().map_or(1.0, |p| p.chain_norm);
+        let lip = (strength * falloff.max_slope() / r) as f32
+            * self.prims.last().map_or(1.0, |p| p.chain_norm);
         self.instrs.push(Instr {
             op: Op::Prim {
                 prim: self.prims.len() as u32 - 1,
                 slot: 0,
             },
             arity: 0,
-            support: support.dilate(rounding_margin(support.min.abs().max(support.max.abs()).max_element())),
+            support: support.dilate(rounding_margin(
+                support.min.abs().max(support.max.abs()).max_element(),
+            )),
             lipschitz: lip,
         });
         Ok(())
@@ -485,10 +522,11 @@ impl Builder {
         // Per space: ‖pre‖ · sup ‖J_{D⁻¹}‖ over the space's inner support, times its parent's.
         let mut factor = vec![1.0f32; self.spaces.len()];
         for s in 1..self.spaces.len() {
-            let sp = &self.spaces[s];
-            let pre = glam::Mat3::from(sp.pre.matrix3).as_dmat3();
-            let f = spectral_norm(&pre) as f32 * (1.0 + 1e-6) * sp.warp.inverse_jacobian_bound(&sp.inner_support);
-            factor[s] = f * factor[sp.parent as usize];
+            let sp = &mut self.spaces[s];
+            sp.global_jacobian = sp.warp.inverse_jacobian_bound(&sp.inner_support);
+            let f = sp.pre_norm * sp.global_jacobian;
+            let parent = sp.parent as usize;
+            factor[s] = f * factor[parent];
         }
         for p in &mut self.prims {
             p.chain_norm *= factor[p.space as usize];
@@ -505,14 +543,33 @@ impl Builder {
                 }
                 Op::Const { .. } => 0.0,
                 Op::Sum => kids.iter().sum(),
-                Op::Ricci { n, .. } => kids.iter().map(|l| l.powf(n)).sum::<f32>().powf(1.0 / n) * (1.0 + 1e-6),
-                Op::Union | Op::Intersection | Op::Difference => kids.iter().copied().fold(0.0, f32::max),
+                Op::Ricci { n, .. } => {
+                    // ℓⁿ norm, scaled by the largest constant so that the powers cannot
+                    // underflow (0.1⁶⁴ is 0 in f32).
+                    let m = kids.iter().copied().fold(0.0f32, f32::max);
+                    if m > 0.0 && m.is_finite() {
+                        m * kids
+                            .iter()
+                            .map(|l| (l / m).powf(n))
+                            .sum::<f32>()
+                            .powf(1.0 / n)
+                            * (1.0 + 1e-6)
+                    } else {
+                        m
+                    }
+                }
+                Op::Union | Op::Intersection | Op::Difference => {
+                    kids.iter().copied().fold(0.0, f32::max)
+                }
                 Op::Control { start, count } => {
                     let mut best = 0.0f32;
                     let mut w = start as usize;
                     for _ in 0..count {
                         let n = self.groups[w] as usize;
-                        let s: f32 = self.groups[w + 1..w + 1 + n].iter().map(|&i| kids[i as usize]).sum();
+                        let s: f32 = self.groups[w + 1..w + 1 + n]
+                            .iter()
+                            .map(|&i| kids[i as usize])
+                            .sum();
                         best = best.max(s);
                         w += 1 + n;
                     }
@@ -541,7 +598,8 @@ pub(crate) fn spectral_norm(m: &DMat3) -> f64 {
         return a.x_axis.x.max(a.y_axis.y).max(a.z_axis.z).max(0.0).sqrt();
     }
     let q = tr / 3.0;
-    let p2 = (a.x_axis.x - q).powi(2) + (a.y_axis.y - q).powi(2) + (a.z_axis.z - q).powi(2) + 2.0 * p1;
+    let p2 =
+        (a.x_axis.x - q).powi(2) + (a.y_axis.y - q).powi(2) + (a.z_axis.z - q).powi(2) + 2.0 * p1;
     let p = (p2 / 6.0).sqrt();
     let b = (a - DMat3::from_diagonal(DVec3::splat(q))) * (1.0 / p);
     let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);

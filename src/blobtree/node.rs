@@ -198,7 +198,9 @@ impl TryFrom<[f64; 3]> for ScaleFactors {
         if v.iter().all(|c| c.abs() >= 1e-9) {
             Ok(ScaleFactors(v))
         } else {
-            Err(Invalid(format!("scale factors must not be zero, got {v:?}")))
+            Err(Invalid(format!(
+                "scale factors must not be zero, got {v:?}"
+            )))
         }
     }
 }
@@ -224,7 +226,8 @@ impl TryFrom<[[f64; 4]; 3]> for Matrix {
         }
         let a = Matrix(m).affine();
         let det = a.matrix3.determinant();
-        let scale = a.matrix3.x_axis.length() * a.matrix3.y_axis.length() * a.matrix3.z_axis.length();
+        let scale =
+            a.matrix3.x_axis.length() * a.matrix3.y_axis.length() * a.matrix3.z_axis.length();
         if det.abs() > 1e-12 * scale.max(1e-300) && det.abs() > 1e-27 {
             Ok(Matrix(m))
         } else {
@@ -381,7 +384,9 @@ impl Controlled {
     /// A controlled blend; fails if a group is empty or names a child that does not exist.
     pub fn new(groups: Vec<Vec<usize>>, children: Vec<Node>) -> Result<Controlled, Invalid> {
         if children.is_empty() {
-            return Err(Invalid("a controlled blend needs at least one child".into()));
+            return Err(Invalid(
+                "a controlled blend needs at least one child".into(),
+            ));
         }
         for (k, g) in groups.iter().enumerate() {
             if g.is_empty() {
@@ -777,11 +782,17 @@ impl Node {
                 return Err(Invalid(format!(
                     "{} at {}: an operator needs at least one child",
                     kind,
-                    if path.is_empty() { "the root".to_string() } else { path.join("/") }
+                    if path.is_empty() {
+                        "the root".to_string()
+                    } else {
+                        path.join("/")
+                    }
                 )));
             }
             if kids.len() > MAX_CHILDREN {
-                return Err(Invalid(format!("{kind}: more than {MAX_CHILDREN} children")));
+                return Err(Invalid(format!(
+                    "{kind}: more than {MAX_CHILDREN} children"
+                )));
             }
             for (i, c) in kids.iter().enumerate() {
                 path.push(format!("{kind}[{i}]"));

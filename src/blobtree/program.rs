@@ -103,7 +103,10 @@ impl Program {
 
     /// Number of primitive instructions.
     pub fn primitive_count(&self) -> usize {
-        self.instrs.iter().filter(|i| matches!(i.op, Op::Prim { .. })).count()
+        self.instrs
+            .iter()
+            .filter(|i| matches!(i.op, Op::Prim { .. }))
+            .count()
     }
 
     /// The root's support box.
@@ -124,7 +127,12 @@ impl Program {
     /// If the program is a single constant, its value.
     pub fn as_constant(&self) -> Option<f32> {
         match self.instrs.as_slice() {
-            [Instr { op: Op::Const { value, .. }, .. }] => Some(*value),
+            [
+                Instr {
+                    op: Op::Const { value, .. },
+                    ..
+                },
+            ] => Some(*value),
             _ => None,
         }
     }
@@ -201,7 +209,11 @@ impl Program {
             let iv = bounds[idx];
             let a = ins.arity as usize;
             let base = stack.len() - a;
-            let start = if a == 0 { out.instrs.len() } else { stack[base].start };
+            let start = if a == 0 {
+                out.instrs.len()
+            } else {
+                stack[base].start
+            };
             // A node constant on the box becomes a constant.
             let as_const = |out: &mut Program, stack: &mut Vec<Frag>| {
                 out.instrs.truncate(start);
@@ -215,7 +227,11 @@ impl Program {
                     support: ins.support,
                     lipschitz: 0.0,
                 });
-                stack.push(Frag { start, iv, konst: true });
+                stack.push(Frag {
+                    start,
+                    iv,
+                    konst: true,
+                });
             };
             if iv.is_point() && !matches!(ins.op, Op::Const { .. }) {
                 as_const(&mut out, &mut stack);
@@ -238,7 +254,11 @@ impl Program {
                 Op::Sum | Op::Ricci { .. } => {
                     let ricci = matches!(ins.op, Op::Ricci { .. });
                     for (k, f) in kids.iter().enumerate() {
-                        let zero = if ricci { f.iv.hi <= 0.0 } else { f.iv == Interval::ZERO };
+                        let zero = if ricci {
+                            f.iv.hi <= 0.0
+                        } else {
+                            f.iv == Interval::ZERO
+                        };
                         if zero {
                             keep[k] = false;
                         }
@@ -246,7 +266,10 @@ impl Program {
                 }
                 Op::Union => {
                     for k in 0..a {
-                        let best = (0..a).filter(|&j| j != k).map(|j| kids[j].iv.lo).fold(f32::NEG_INFINITY, f32::max);
+                        let best = (0..a)
+                            .filter(|&j| j != k)
+                            .map(|j| kids[j].iv.lo)
+                            .fold(f32::NEG_INFINITY, f32::max);
                         if kids[k].iv.hi < best {
                             keep[k] = false;
                         }
@@ -254,7 +277,10 @@ impl Program {
                 }
                 Op::Intersection => {
                     for k in 0..a {
-                        let best = (0..a).filter(|&j| j != k).map(|j| kids[j].iv.hi).fold(f32::INFINITY, f32::min);
+                        let best = (0..a)
+                            .filter(|&j| j != k)
+                            .map(|j| kids[j].iv.hi)
+                            .fold(f32::INFINITY, f32::min);
                         if kids[k].iv.lo > best {
                             keep[k] = false;
                         }
@@ -269,7 +295,10 @@ impl Program {
                         }
                     };
                     for k in 1..a {
-                        let best = (0..a).filter(|&j| j != k).map(|j| term(j).hi).fold(f32::INFINITY, f32::min);
+                        let best = (0..a)
+                            .filter(|&j| j != k)
+                            .map(|j| term(j).hi)
+                            .fold(f32::INFINITY, f32::min);
                         if term(k).lo > best {
                             keep[k] = false;
                         }
@@ -279,9 +308,15 @@ impl Program {
                     let zero: Vec<bool> = kids.iter().map(|f| f.iv == Interval::ZERO).collect();
                     let mut gs_list: Vec<(Vec<u32>, Interval)> = Vec::new();
                     for members in self.group_records(gs, count) {
-                        let m: Vec<u32> = members.iter().copied().filter(|&i| !zero[i as usize]).collect();
+                        let mut m: Vec<u32> = members
+                            .iter()
+                            .copied()
+                            .filter(|&i| !zero[i as usize])
+                            .collect();
                         if m.is_empty() {
-                            continue;
+                            // The group's sum is 0 on the box, but it still takes part in the
+                            // max (children can be negative): keep it with one zero member.
+                            m.push(members[0]);
                         }
                         let mut lo = 0.0f32;
                         let mut hi = 0.0f32;
@@ -300,7 +335,10 @@ impl Program {
                     let n = gs_list.len();
                     let mut alive = vec![true; n];
                     for k in 0..n {
-                        let best = (0..n).filter(|&j| j != k).map(|j| gs_list[j].1.lo).fold(f32::NEG_INFINITY, f32::max);
+                        let best = (0..n)
+                            .filter(|&j| j != k)
+                            .map(|j| gs_list[j].1.lo)
+                            .fold(f32::NEG_INFINITY, f32::max);
                         if gs_list[k].1.hi < best {
                             alive[k] = false;
                         }
@@ -360,7 +398,11 @@ impl Program {
                 let mut new_frags = Vec::with_capacity(kept);
                 for k in 0..a {
                     let fs = stack[base + k].start;
-                    let fe = if k + 1 < a { stack[base + k + 1].start } else { out.instrs.len() };
+                    let fe = if k + 1 < a {
+                        stack[base + k + 1].start
+                    } else {
+                        out.instrs.len()
+                    };
                     if keep[k] {
                         out.instrs.copy_within(fs..fe, write);
                         new_frags.push(Frag {
@@ -377,7 +419,10 @@ impl Program {
             }
             // Single-child collapse: exact for Σ, ∪, ∩ and a difference with no subtrahend.
             let collapse = kept == 1
-                && matches!(ins.op, Op::Sum | Op::Union | Op::Intersection | Op::Difference);
+                && matches!(
+                    ins.op,
+                    Op::Sum | Op::Union | Op::Intersection | Op::Difference
+                );
             let op = match ins.op {
                 Op::Control { .. } => {
                     if groups_out.len() == 1 {

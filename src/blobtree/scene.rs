@@ -55,7 +55,14 @@ pub struct SceneError {
 impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.line > 0 {
-            write!(f, "{}:{}:{}: {}", self.path.display(), self.line, self.col, self.message)
+            write!(
+                f,
+                "{}:{}:{}: {}",
+                self.path.display(),
+                self.line,
+                self.col,
+                self.message
+            )
         } else {
             write!(f, "{}: {}", self.path.display(), self.message)
         }
@@ -84,7 +91,11 @@ impl Scene {
             .map_err(|e| err(e.position.line, e.position.col, e.code.to_string()))?;
         let n = scene.root.count();
         if n > MAX_SCENE_NODES {
-            return Err(err(0, 0, format!("{n} nodes, more than the limit of {MAX_SCENE_NODES}")));
+            return Err(err(
+                0,
+                0,
+                format!("{n} nodes, more than the limit of {MAX_SCENE_NODES}"),
+            ));
         }
         scene.root.check_structure().map_err(|e| err(0, 0, e.0))?;
         Ok(scene)
@@ -100,7 +111,10 @@ impl Scene {
         };
         let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
         if meta.len() > MAX_FILE_BYTES {
-            return Err(err(format!("the file is {} bytes, more than the limit of {MAX_FILE_BYTES}", meta.len())));
+            return Err(err(format!(
+                "the file is {} bytes, more than the limit of {MAX_FILE_BYTES}",
+                meta.len()
+            )));
         }
         let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
         Scene::from_str(&text, path)
@@ -112,7 +126,9 @@ impl Scene {
             .struct_names(true)
             .indentor("  ".to_string())
             .extensions(ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES);
-        options().to_string_pretty(self, cfg).expect("every node serialises")
+        options()
+            .to_string_pretty(self, cfg)
+            .expect("every node serialises")
     }
 }
 
@@ -131,7 +147,9 @@ mod tests {
                 Node::controlled(
                     vec![vec![0, 1], vec![1, 2]],
                     vec![
-                        Node::point([0.0, 0.1, 0.2], 0.3).with_color([1.0, 0.0, 0.0]).with_part(3),
+                        Node::point([0.0, 0.1, 0.2], 0.3)
+                            .with_color([1.0, 0.0, 0.0])
+                            .with_part(3),
                         Node::segment([0.0; 3], [1.0, 0.0, 0.0], 0.2).with_strength(1.5),
                         Node::tapered_segment([0.0; 3], [0.0, 1.0, 0.0], 0.3, 0.1)
                             .with_falloff(crate::blobtree::Falloff::Soft),
@@ -151,7 +169,11 @@ mod tests {
                     .scale([1.0, 2.0, 3.0])
                     .rotate(30.0, [0.0, 1.0, 0.0])
                     .translate([0.1, 0.2, 0.3])
-                    .transform([[1.0, 0.1, 0.0, 0.5], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 2.0, 0.0]])
+                    .transform([
+                        [1.0, 0.1, 0.0, 0.5],
+                        [0.0, 1.0, 0.0, 0.0],
+                        [0.0, 0.0, 2.0, 0.0],
+                    ])
                     .twist(45.0)
                     .taper(0.5, 1.0)
                     .bend(30.0, 4.0),
@@ -166,9 +188,26 @@ mod tests {
         assert_eq!(back, scene);
         // Every node kind is present in the text.
         for k in [
-            "Primitive", "Point", "Segment", "TaperedSegment", "Cone", "Circle", "Disc", "Union",
-            "Intersection", "Difference", "Blend", "SuperBlend", "Controlled", "Translate",
-            "Scale", "Rotate", "Transform", "Twist", "Taper", "Bend",
+            "Primitive",
+            "Point",
+            "Segment",
+            "TaperedSegment",
+            "Cone",
+            "Circle",
+            "Disc",
+            "Union",
+            "Intersection",
+            "Difference",
+            "Blend",
+            "SuperBlend",
+            "Controlled",
+            "Translate",
+            "Scale",
+            "Rotate",
+            "Transform",
+            "Twist",
+            "Taper",
+            "Bend",
         ] {
             assert!(text.contains(k), "{k} missing from\n{text}");
         }
@@ -186,8 +225,14 @@ mod tests {
     #[test]
     fn validation_rules() {
         let cases = [
-            ("Scene(root: Primitive(skeleton: Point(center: (0.0, 0.0, 0.0)), radius: 0.0))", "radius"),
-            ("Scene(root: Primitive(skeleton: Point(center: (0.0, inf, 0.0)), radius: 1.0))", "finite"),
+            (
+                "Scene(root: Primitive(skeleton: Point(center: (0.0, 0.0, 0.0)), radius: 0.0))",
+                "radius",
+            ),
+            (
+                "Scene(root: Primitive(skeleton: Point(center: (0.0, inf, 0.0)), radius: 1.0))",
+                "finite",
+            ),
             ("Scene(root: Union(children: []))", "at least one child"),
             (
                 "Scene(root: Controlled(groups: [[0, 5]], children: [Primitive(skeleton: Point(center: (0.0, 0.0, 0.0)), radius: 1.0)]))",

@@ -134,6 +134,9 @@ impl Shape {
                 let w = p - a;
                 let y = w.dot(axis);
                 let radial = w - axis * y;
+                // Near the axis `radial` is rounding noise with a part along the axis: project
+                // again, else `dir` below is not a unit vector.
+                let radial = radial - axis * radial.dot(axis);
                 let r = radial.length();
                 let k = -sb * r + sa * y;
                 let (sd, dir) = if h == 0.0 || k < 0.0 {
@@ -144,7 +147,11 @@ impl Shape {
                     let l = wb.length();
                     (l - r2, safe_dir(wb, l))
                 } else {
-                    let rd = if r > 0.0 { radial / r } else { any_perpendicular(axis) };
+                    let rd = if r > 0.0 {
+                        radial / r
+                    } else {
+                        any_perpendicular(axis)
+                    };
                     (sa * r + sb * y - r1, rd * sa + axis * sb)
                 };
                 dir * (sd + rmax).max(0.0)
@@ -179,6 +186,9 @@ impl Shape {
                 let v = p - c;
                 let hgt = v.dot(n);
                 let q = v - n * hgt;
+                // Near the axis `q` is rounding noise with a part along n: project again, else
+                // the offset v − q̂ρ has the wrong length.
+                let q = q - n * q.dot(n);
                 let l = q.length();
                 if l > 1e-20 {
                     v - q * (rho / l)
@@ -186,7 +196,11 @@ impl Shape {
                     // On the axis every circle point is equally near: the offset points along
                     // the axis with the full distance √(ρ² + h²).
                     let d = (rho * rho + hgt * hgt).sqrt();
-                    if hgt != 0.0 { n * (d * hgt.signum()) } else { any_perpendicular(n) * d }
+                    if hgt != 0.0 {
+                        n * (d * hgt.signum())
+                    } else {
+                        any_perpendicular(n) * d
+                    }
                 }
             }
             Shape::Disc { c, n, rho } => {
@@ -223,7 +237,9 @@ impl Shape {
                 let b = a + axis * h;
                 Aabb::new(a.min(b), a.max(b))
             }
-            Shape::Cone { base, axis, h, b, .. } => {
+            Shape::Cone {
+                base, axis, h, b, ..
+            } => {
                 let apex = base + axis * h;
                 disc_box(base, axis, b).union(&Aabb::new(apex, apex))
             }
@@ -329,7 +345,9 @@ mod tests {
     #[test]
     fn ranges_contain_sampled_distances() {
         let shapes = [
-            Shape::Point { c: Vec3A::new(0.3, 0.1, -0.2) },
+            Shape::Point {
+                c: Vec3A::new(0.3, 0.1, -0.2),
+            },
             Shape::Segment {
                 a: Vec3A::new(-0.5, 0.0, 0.2),
                 ab: Vec3A::new(1.0, 0.4, 0.0),
@@ -343,12 +361,22 @@ mod tests {
                 b: 0.4,
                 slant: (0.49f32 + 0.16).sqrt(),
             },
-            Shape::Circle { c: Vec3A::ZERO, n: Vec3A::new(0.0, 0.6, 0.8), rho: 0.6 },
-            Shape::Disc { c: Vec3A::ZERO, n: Vec3A::X, rho: 0.5 },
+            Shape::Circle {
+                c: Vec3A::ZERO,
+                n: Vec3A::new(0.0, 0.6, 0.8),
+                rho: 0.6,
+            },
+            Shape::Disc {
+                c: Vec3A::ZERO,
+                n: Vec3A::X,
+                rho: 0.5,
+            },
         ];
         let mut s = 5u64;
         let mut r = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
         };
         for sh in shapes {
@@ -360,7 +388,10 @@ mod tests {
                 for _ in 0..40 {
                     let p = c + h * Vec3A::new(r(), r(), r());
                     let d = sh.distance(p);
-                    assert!(d >= lo - 1e-5 && d <= hi + 1e-5, "{sh:?} {b:?}: {d} not in [{lo}, {hi}]");
+                    assert!(
+                        d >= lo - 1e-5 && d <= hi + 1e-5,
+                        "{sh:?} {b:?}: {d} not in [{lo}, {hi}]"
+                    );
                 }
             }
         }

@@ -82,7 +82,7 @@ impl Warp {
                 let y = sign * p.y;
                 let inv = 1.0 / kappa;
                 let w = inv - y;
-                let phi = p.x.atan2(w).clamp(0.0, kappa * d);
+                let phi = bend_angle(p.x, w, kappa * d).clamp(0.0, kappa * d);
                 let (s, c) = phi.sin_cos();
                 let rho = p.x * s + w * c;
                 let e = p.x * c - w * s;
@@ -112,7 +112,11 @@ impl Warp {
                 let t = p.y.max(0.0);
                 let (mx, mz) = (1.0 + ax * t, 1.0 + az * t);
                 let q = Vec3A::new(p.x * mx, p.y, p.z * mz);
-                let (dx, dz) = if pos { (ax * p.x, az * p.z) } else { (0.0, 0.0) };
+                let (dx, dz) = if pos {
+                    (ax * p.x, az * p.z)
+                } else {
+                    (0.0, 0.0)
+                };
                 let j = Mat3A::from_cols(
                     Vec3A::new(mx, 0.0, 0.0),
                     Vec3A::new(dx, 1.0, dz),
@@ -124,7 +128,7 @@ impl Warp {
                 let y = sign * p.y;
                 let inv = 1.0 / kappa;
                 let w = inv - y;
-                let raw = p.x.atan2(w);
+                let raw = bend_angle(p.x, w, kappa * d);
                 let phi = raw.clamp(0.0, kappa * d);
                 let (s, c) = phi.sin_cos();
                 let rho = p.x * s + w * c;
@@ -148,9 +152,8 @@ impl Warp {
         }
     }
 
-    /// An enclosure of D⁻¹(b), or `None` where no finite enclosure is known (a bend box that
-    /// meets the bend axis or the cut of its inverse): the caller then uses the child's whole
-    /// support.
+    /// An enclosure of D⁻¹(b) (finite for every warp today; `None` is kept for warps without
+    /// one, for which the caller uses the child's whole support).
     pub fn inverse_box(&self, b: &Aabb) -> Option<Aabb> {
         if b.is_empty() {
             return Some(*b);
@@ -160,7 +163,10 @@ impl Warp {
             Warp::Twist { k } => {
                 let rho = xz_radius_max(b);
                 let l = 1.0 + k.abs() * rho;
-                let ball = Aabb::from_center(self.inverse(b.center()), Vec3A::splat(l * b.half_diagonal() + m));
+                let ball = Aabb::from_center(
+                    self.inverse(b.center()),
+                    Vec3A::splat(l * b.half_diagonal() + m),
+                );
                 let cyl = Aabb::new(
                     Vec3A::new(-rho - m, b.min.y, -rho - m),
                     Vec3A::new(rho + m, b.max.y, rho + m),
@@ -176,26 +182,7 @@ impl Warp {
                     Vec3A::new(x.1 + m, b.max.y, z.1 + m),
                 ))
             }
-            Warp::Bend { kappa, sign, .. } => {
-                let inv = 1.0 / kappa;
-                let (ylo, yhi) = mirrored(b.min.y, b.max.y, sign);
-                // The cut of the inverse: X = 0, Y' ≥ 1/κ.
-                if b.min.x <= 0.0 && b.max.x >= 0.0 && yhi >= inv {
-                    return None;
-                }
-                // Smallest distance from the axis (X = 0, Y' = 1/κ) to the box in the XY' plane.
-                let dx = (b.min.x - 0.0).max(0.0 - b.max.x).max(0.0);
-                let dy = (ylo - inv).max(inv - yhi).max(0.0);
-                let rho_min = (dx * dx + dy * dy).sqrt();
-                if rho_min <= 1e-6 * inv {
-                    return None;
-                }
-                let l = (inv / rho_min).max(1.0);
-                Some(Aabb::from_center(
-                    self.inverse(b.center()),
-                    Vec3A::splat(l * b.half_diagonal() * (1.0 + 1e-5) + m),
-                ))
-            }
+            Warp::Bend { kappa, d, sign } => Some(bend_inverse_box(b, kappa, d, sign, m)),
         }
     }
 
@@ -210,8 +197,18 @@ impl Warp {
                 let m = rounding_margin(b.min.abs().max(b.max.abs()).max_element());
                 let (tlo, thi) = (b.min.y.max(0.0), b.max.y.max(0.0));
                 // X = x / m with m in [1 + a·tlo, 1 + a·thi] (≥ 1).
-                let x = mul_range(b.min.x, b.max.x, 1.0 / (1.0 + ax * thi), 1.0 / (1.0 + ax * tlo));
-                let z = mul_range(b.min.z, b.max.z, 1.0 / (1.0 + az * thi), 1.0 / (1.0 + az * tlo));
+                let x = mul_range(
+                    b.min.x,
+                    b.max.x,
+                    1.0 / (1.0 + ax * thi),
+                    1.0 / (1.0 + ax * tlo),
+                );
+                let z = mul_range(
+                    b.min.z,
+                    b.max.z,
+                    1.0 / (1.0 + az * thi),
+                    1.0 / (1.0 + az * tlo),
+                );
                 Aabb::new(
                     Vec3A::new(x.0 - m, b.min.y, z.0 - m),
                     Vec3A::new(x.1 + m, b.max.y, z.1 + m),
@@ -229,7 +226,10 @@ impl Warp {
             Warp::Twist { k } => {
                 let rho = xz_radius_max(b);
                 let l = 1.0 + k.abs() * rho;
-                let ball = Aabb::from_center(self.forward(b.center()), Vec3A::splat(l * b.half_diagonal() + m));
+                let ball = Aabb::from_center(
+                    self.forward(b.center()),
+                    Vec3A::splat(l * b.half_diagonal() + m),
+                );
                 let cyl = Aabb::new(
                     Vec3A::new(-rho - m, b.min.y, -rho - m),
                     Vec3A::new(rho + m, b.max.y, rho + m),
@@ -246,6 +246,42 @@ impl Warp {
             }
             Warp::Taper { .. } => self.forward_box(b),
         }
+    }
+
+    /// An enclosing ball of D⁻¹(ball(c, r)) and the bound L on ‖J_{D⁻¹}‖₂ over the ball:
+    /// `(D⁻¹(c), L·r, L)`, or `None` where no local bound is known (a bend ball that meets
+    /// the bend axis or the cut of its inverse).
+    pub fn inverse_ball(&self, c: Vec3A, r: f32) -> Option<(Vec3A, f32, f32)> {
+        let l = match *self {
+            Warp::Twist { k } => 1.0 + k.abs() * ((c.x * c.x + c.z * c.z).sqrt() + r),
+            Warp::Taper { ax, az } => {
+                // J = [[mx, ax·X, 0], [0, 1, 0], [0, az·Z, mz]] for Y > 0.
+                let t = (c.y + r).max(0.0);
+                let (mx, mz) = (1.0 + ax * t, 1.0 + az * t);
+                let (dx, dz) = (ax * (c.x.abs() + r), az * (c.z.abs() + r));
+                let frob = (mx * mx + mz * mz + 1.0 + dx * dx + dz * dz).sqrt();
+                let n1 = mx.max(dx + 1.0 + dz).max(mz);
+                let ninf = (mx + dx).max(1.0).max(mz + dz);
+                frob.min((n1 * ninf).sqrt())
+            }
+            Warp::Bend { kappa, d, sign } => {
+                let inv = 1.0 / kappa;
+                let y = sign * c.y;
+                // The cut of the inverse (see `bend_angle`).
+                let m = rounding_margin(c.abs().max_element() + r);
+                if bend_cut_distance(c.x, y, kappa, d) <= r * (1.0 + 1e-5) + m {
+                    return None;
+                }
+                let rho = (c.x * c.x + (y - inv) * (y - inv)).sqrt() - r;
+                if rho <= 1e-6 * inv {
+                    return None;
+                }
+                (inv / rho).max(1.0)
+            }
+        };
+        let l = l * (1.0 + 1e-5);
+        let m = rounding_margin(c.abs().max_element() + r);
+        Some((self.inverse(c), l * r + m, l))
     }
 
     /// A bound on ‖J_{D⁻¹}‖₂ at every point whose preimage lies in `child` (child-space box
@@ -273,6 +309,119 @@ impl Warp {
             }
         }
     }
+}
+
+/// The angle atan2(x, w) of a point about the bend axis (w = 1/κ − Y'), on the branch
+/// (θ/2 − π, θ/2 + π] centred on the middle of the bent region of total angle θ. Its cut lies
+/// opposite that middle, between the images of the straight parts before (angles down to −π/2)
+/// and after (up to θ + π/2) the region, for every |θ| ≤ π; so clamping to [0, θ] sends each
+/// point to the nearer end. (With atan2's own cut at ±π, a bend of more than 90° sent the part
+/// of the continuation past X = 0 to the start region, where the field is 0.)
+#[inline]
+fn bend_angle(x: f32, w: f32, total: f32) -> f32 {
+    let h = 0.5 * total;
+    let (s, c) = h.sin_cos();
+    // The angle of (x, w) rotated by −h, plus h.
+    h + (x * c - w * s).atan2(w * c + x * s)
+}
+
+/// The distance in the (X, Y') plane from (x, y) to the cut of the inverse bend: the ray from
+/// the axis (0, 1/κ) at angle θ/2 + π (direction (−sin θ/2, cos θ/2)).
+fn bend_cut_distance(x: f32, y: f32, kappa: f32, d: f32) -> f32 {
+    let (s, c) = (0.5 * kappa * d).sin_cos();
+    let (u, v) = (-s, c);
+    let (px, py) = (x, y - 1.0 / kappa);
+    let t = (px * u + py * v).max(0.0);
+    (px - t * u).hypot(py - t * v)
+}
+
+/// An enclosure of the inverse bend of box `b`, in polar coordinates about the bend axis.
+///
+/// Every point of the box is mapped by one of three rules, by its angle a about the axis
+/// (X = 0, Y' = 1/κ; on the branch of [`bend_angle`]): a < 0 → identity, a ∈ [0, κd] → the
+/// bent region (x = a/κ, y' = 1/κ − ρ), a > κd → a rigid rotation. The enclosure is the
+/// union of the enclosures of the rules the box's angle range reaches (all three when the box
+/// holds the axis or meets the cut), so it is finite for every box.
+fn bend_inverse_box(b: &Aabb, kappa: f32, d: f32, sign: f32, m: f32) -> Aabb {
+    let inv = 1.0 / kappa;
+    let end = kappa * d;
+    let (ylo, yhi) = mirrored(b.min.y, b.max.y, sign);
+    let (xlo, xhi) = (b.min.x, b.max.x);
+    let corners = [(xlo, ylo), (xlo, yhi), (xhi, ylo), (xhi, yhi)];
+    // ρ range: distance from the axis point (0, 1/κ) to the rectangle.
+    let dx = xlo.max(-xhi).max(0.0);
+    let dy = (ylo - inv).max(inv - yhi).max(0.0);
+    let rho_min = (dx * dx + dy * dy).sqrt();
+    let rho_max = corners
+        .iter()
+        .map(|&(x, y)| x.hypot(inv - y))
+        .fold(0.0f32, f32::max);
+    // Does the cut ray from the axis, direction (−sin(end/2), cos(end/2)), meet the box?
+    let (su, cu) = (0.5 * end).sin_cos();
+    let ray_hits = {
+        let (ox, oy, ux, uy) = (0.0f32, inv, -su, cu);
+        let (mut t0, mut t1) = (0.0f32, f32::INFINITY);
+        let mut hit = true;
+        for (o, u, lo, hi) in [(ox, ux, xlo, xhi), (oy, uy, ylo, yhi)] {
+            if u.abs() < 1e-12 {
+                if o < lo || o > hi {
+                    hit = false;
+                }
+            } else {
+                let (a, b2) = ((lo - o) / u, (hi - o) / u);
+                t0 = t0.max(a.min(b2));
+                t1 = t1.min(a.max(b2));
+            }
+        }
+        hit && t0 <= t1
+    };
+    let margin_angle = 1e-5;
+    let (alo, ahi) = if rho_min <= 1e-6 * inv || ray_hits {
+        (f32::NEG_INFINITY, f32::INFINITY)
+    } else {
+        let (lo, hi) = corners.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &(x, y)| {
+            let a = bend_angle(x, inv - y, end);
+            (lo.min(a), hi.max(a))
+        });
+        (lo - margin_angle, hi + margin_angle)
+    };
+    let mirror = |lo: Vec3A, hi: Vec3A| {
+        if sign >= 0.0 {
+            Aabb::new(lo, hi)
+        } else {
+            Aabb::new(Vec3A::new(lo.x, -hi.y, lo.z), Vec3A::new(hi.x, -lo.y, hi.z))
+        }
+    };
+    let mut out = Aabb::EMPTY;
+    if alo < 0.0 {
+        out = out.union(&mirror(
+            Vec3A::new(xlo, ylo, b.min.z),
+            Vec3A::new(xhi, yhi, b.max.z),
+        ));
+    }
+    if ahi > end {
+        // x = end/κ + X c − w s, y' = 1/κ − (X s + w c), w = 1/κ − Y'.
+        let (s, c) = end.sin_cos();
+        let mut lo = Vec3A::splat(f32::INFINITY);
+        let mut hi = Vec3A::splat(f32::NEG_INFINITY);
+        for &(x, y) in &corners {
+            let w = inv - y;
+            let p = Vec3A::new(end * inv + x * c - w * s, inv - (x * s + w * c), 0.0);
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        lo.z = b.min.z;
+        hi.z = b.max.z;
+        out = out.union(&mirror(lo, hi));
+    }
+    if ahi >= 0.0 && alo <= end {
+        let (a0, a1) = (alo.max(0.0), ahi.min(end));
+        out = out.union(&mirror(
+            Vec3A::new(a0 * inv, inv - rho_max, b.min.z),
+            Vec3A::new(a1 * inv, inv - rho_min, b.max.z),
+        ));
+    }
+    out.dilate(m + 1e-5 * (inv + rho_max))
 }
 
 /// Rotation about y by `a` radians (right-hand rule).
@@ -342,11 +491,14 @@ mod tests {
             Warp::Taper { ax: 0.7, az: 2.0 },
             Warp::bend(30.0, 4.0).unwrap(),
             Warp::bend(-75.0, 1.5).unwrap(),
+            Warp::bend(150.0, 2.0).unwrap(),
         ]
     }
 
     fn lcg(s: &mut u64) -> f32 {
-        *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((*s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
     }
 
@@ -376,9 +528,13 @@ mod tests {
                     let fd = (w.inverse(p + e) - w.inverse(p - e)) / (2.0 * h);
                     let col = j.col(a);
                     // Skip points at a kink of the map (taper at y = 0, bend region ends).
-                    let kink = (w.inverse(p + e) - 2.0 * w.inverse(p) + w.inverse(p - e)).length() > 1e-4;
+                    let kink =
+                        (w.inverse(p + e) - 2.0 * w.inverse(p) + w.inverse(p - e)).length() > 1e-4;
                     if !kink {
-                        assert!((fd - col).length() < 2e-2, "{w:?} at {p} axis {a}: {fd} vs {col}");
+                        assert!(
+                            (fd - col).length() < 2e-2,
+                            "{w:?} at {p} axis {a}: {fd} vs {col}"
+                        );
                     }
                 }
             }
@@ -408,6 +564,30 @@ mod tests {
     }
 
     #[test]
+    fn balls_enclose_mapped_points() {
+        let mut s = 9u64;
+        for w in warps() {
+            for _ in 0..300 {
+                let c = Vec3A::new(lcg(&mut s) * 3.0, lcg(&mut s) * 2.0, lcg(&mut s) * 2.0);
+                let r = lcg(&mut s).abs() * 0.8;
+                let Some((ic, ir, l)) = w.inverse_ball(c, r) else {
+                    continue;
+                };
+                for _ in 0..50 {
+                    let d = Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
+                    let p = c + d.normalize_or_zero() * r * lcg(&mut s).abs();
+                    let q = w.inverse(p);
+                    assert!((q - ic).length() <= ir * (1.0 + 1e-5) + 1e-6, "{w:?}: {p} -> {q} outside ball {ic} r {ir}");
+                    let (_, j) = w.inverse_with_jacobian(p);
+                    let fro = (j.x_axis.length_squared() + j.y_axis.length_squared() + j.z_axis.length_squared()).sqrt();
+                    // ‖J‖₂ ≥ ‖J‖_F / √3: a coarse check that L bounds the Jacobian.
+                    assert!(fro / 3f32.sqrt() <= l * (1.0 + 1e-4), "{w:?}: |J|_F {fro} vs L {l}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn taper_narrows_toward_plus_y() {
         let w = Warp::Taper { ax: 1.0, az: 3.0 };
         // A shape point (1, y, 1) is pulled toward the axis as y grows, never pushed away.
@@ -417,7 +597,10 @@ mod tests {
             assert!(p.x <= last && p.x <= 1.0 && p.z <= p.x + 1e-6);
             last = p.x;
         }
-        assert_eq!(w.forward(Vec3A::new(1.0, -2.0, 1.0)), Vec3A::new(1.0, -2.0, 1.0));
+        assert_eq!(
+            w.forward(Vec3A::new(1.0, -2.0, 1.0)),
+            Vec3A::new(1.0, -2.0, 1.0)
+        );
     }
 
     #[test]
@@ -429,7 +612,10 @@ mod tests {
         assert!((end - Vec3A::new(r, r, 0.0)).length() < 1e-5, "{end}");
         // Beyond the region the continuation is straight along +y.
         let past = w.forward(Vec3A::new(3.0, 0.0, 0.0));
-        assert!((past - Vec3A::new(r, r + 1.0, 0.0)).length() < 1e-5, "{past}");
+        assert!(
+            (past - Vec3A::new(r, r + 1.0, 0.0)).length() < 1e-5,
+            "{past}"
+        );
         // Before the region nothing moves.
         let still = w.forward(Vec3A::new(-1.0, 0.2, 0.3));
         assert!((still - Vec3A::new(-1.0, 0.2, 0.3)).length() < 1e-6);
