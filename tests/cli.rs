@@ -19,7 +19,11 @@ fn scene_of_a_builtin_evaluates_bit_identically() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("h.ron");
     let out = whorl(&["scene", "helix-100", "-o", path.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let scene = Scene::load(&path).unwrap();
     let loaded = Model::compile(&scene.root).unwrap();
     let builtin = Model::compile(&whorl::models::builtin("helix-100").unwrap()).unwrap();
@@ -40,15 +44,26 @@ fn scene_of_a_builtin_evaluates_bit_identically() {
         let x = ev.eval_point(&builtin, builtin.program(), p, Want::ALL);
         let y = ev.eval_point(&loaded, loaded.program(), p, Want::ALL);
         assert_eq!(x.field.to_bits(), y.field.to_bits(), "field at {p}");
-        assert_eq!(x.gradient.to_array().map(f32::to_bits), y.gradient.to_array().map(f32::to_bits));
+        assert_eq!(
+            x.gradient.to_array().map(f32::to_bits),
+            y.gradient.to_array().map(f32::to_bits)
+        );
         inside += (x.field > 0.5) as usize;
     }
     assert!(inside > 0, "the sample points must reach the inside");
     // Writing the loaded scene again gives the same text.
     let again = dir.path().join("h2.ron");
-    let out = whorl(&["scene", path.to_str().unwrap(), "-o", again.to_str().unwrap()]);
+    let out = whorl(&[
+        "scene",
+        path.to_str().unwrap(),
+        "-o",
+        again.to_str().unwrap(),
+    ]);
     assert!(out.status.success());
-    assert_eq!(std::fs::read(&path).unwrap(), std::fs::read(&again).unwrap());
+    assert_eq!(
+        std::fs::read(&path).unwrap(),
+        std::fs::read(&again).unwrap()
+    );
 }
 
 #[test]
@@ -108,14 +123,40 @@ fn example_scenes_load_and_build() {
         if p.extension().is_some_and(|x| x == "ron") {
             let tmp = tempfile::tempdir().unwrap();
             let report = tmp.path().join("r.json");
-            let out = whorl(&["build", p.to_str().unwrap(), "--res", "32", "--report", report.to_str().unwrap()]);
-            assert!(out.status.success(), "{}: {}", p.display(), String::from_utf8_lossy(&out.stderr));
-            let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+            let out = whorl(&[
+                "build",
+                p.to_str().unwrap(),
+                "--res",
+                "32",
+                "--report",
+                report.to_str().unwrap(),
+            ]);
+            assert!(
+                out.status.success(),
+                "{}: {}",
+                p.display(),
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let r: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
             assert!(r["active_voxels"].as_u64().unwrap() > 0);
             for key in [
-                "model", "resolution", "voxel_size", "band_voxels", "bbox_min", "bbox_max", "active_voxels",
-                "leaf_count", "primitive_count", "field_evaluations", "dense_evaluations",
-                "primitive_evaluations", "timings", "peak_rss_bytes", "grids", "outputs",
+                "model",
+                "resolution",
+                "voxel_size",
+                "band_voxels",
+                "bbox_min",
+                "bbox_max",
+                "active_voxels",
+                "leaf_count",
+                "primitive_count",
+                "field_evaluations",
+                "dense_evaluations",
+                "primitive_evaluations",
+                "timings",
+                "peak_rss_bytes",
+                "grids",
+                "outputs",
             ] {
                 assert!(r.get(key).is_some(), "report lacks {key}");
             }

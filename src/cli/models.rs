@@ -4,7 +4,11 @@ use anyhow::Result;
 
 /// Prints the list.
 pub fn run() -> Result<()> {
-    let w = crate::models::BUILTINS.iter().map(|b| b.name.len()).max().unwrap_or(0);
+    let w = crate::models::BUILTINS
+        .iter()
+        .map(|b| b.name.len())
+        .max()
+        .unwrap_or(0);
     for b in crate::models::BUILTINS {
         println!("{:w$}  {}", b.name, b.description);
     }

@@ -27,6 +27,10 @@ pub fn run(a: Args) -> Result<()> {
     super::ensure_parent(&a.output)?;
     crate::io::write_atomic(&a.output, |w| w.write_all(text.as_bytes()))
         .with_context(|| format!("cannot write {}", a.output.display()))?;
-    eprintln!("wrote {} ({} nodes)", a.output.display(), scene.root.count());
+    eprintln!(
+        "wrote {} ({} nodes)",
+        a.output.display(),
+        scene.root.count()
+    );
     Ok(())
 }

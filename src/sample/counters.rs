@@ -40,7 +40,13 @@ impl Counters {
     /// Counters with one zeroed entry per level from 4096 down to 2.
     pub fn new() -> Counters {
         Counters {
-            levels: (1..=12).rev().map(|k| LevelCounters { size: 1 << k, ..Default::default() }).collect(),
+            levels: (1..=12)
+                .rev()
+                .map(|k| LevelCounters {
+                    size: 1 << k,
+                    ..Default::default()
+                })
+                .collect(),
             ..Default::default()
         }
     }

@@ -61,7 +61,11 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> O
         // Least extreme first on the stack, so the most extreme is popped next.
         kids.sort_by(|a, b| {
             let (fa, fb) = (far(a), far(b));
-            if max { fa.total_cmp(&fb) } else { fb.total_cmp(&fa) }
+            if max {
+                fa.total_cmp(&fb)
+            } else {
+                fb.total_cmp(&fa)
+            }
         });
         for k in kids {
             stack.push((k, child_prog.clone()));
@@ -85,6 +89,9 @@ mod tests {
         }
         let m = Model::compile(&builtin("torus").unwrap()).unwrap();
         let b = surface_box(&m, 1e-3).unwrap();
-        assert!(b.max.x >= 1.25 && b.max.x < 1.252 && b.max.y >= 0.25 && b.max.y < 0.252, "{b:?}");
+        assert!(
+            b.max.x >= 1.25 && b.max.x < 1.252 && b.max.y >= 0.25 && b.max.y < 0.252,
+            "{b:?}"
+        );
     }
 }

@@ -56,10 +56,14 @@ impl SampleOptions {
     /// Options for a voxel size and band.
     pub fn new(voxel_size: f64, band: f64) -> Result<SampleOptions, SampleError> {
         if !(voxel_size.is_finite() && voxel_size > 0.0) {
-            return Err(SampleError::BadOption(format!("the voxel size must be > 0, got {voxel_size}")));
+            return Err(SampleError::BadOption(format!(
+                "the voxel size must be > 0, got {voxel_size}"
+            )));
         }
         if !(band.is_finite() && (1.0..=64.0).contains(&band)) {
-            return Err(SampleError::BadOption(format!("the band must be within [1, 64] voxels, got {band}")));
+            return Err(SampleError::BadOption(format!(
+                "the band must be within [1, 64] voxels, got {band}"
+            )));
         }
         Ok(SampleOptions {
             voxel_size,
@@ -69,9 +73,15 @@ impl SampleOptions {
     }
 
     /// Options for `res` voxels along the longest side of the model's surface box.
-    pub fn for_resolution(model: &Model, res: u32, band: f64) -> Result<SampleOptions, SampleError> {
+    pub fn for_resolution(
+        model: &Model,
+        res: u32,
+        band: f64,
+    ) -> Result<SampleOptions, SampleError> {
         if !(2..=1 << 20).contains(&res) {
-            return Err(SampleError::BadOption(format!("the resolution must be within [2, 1048576], got {res}")));
+            return Err(SampleError::BadOption(format!(
+                "the resolution must be within [2, 1048576], got {res}"
+            )));
         }
         // The box within 1/8 voxel: first coarsely (cheap), then to the resolution asked.
         let s = model.support();
@@ -112,11 +122,23 @@ pub fn sample(model: &Model, opts: &SampleOptions) -> Result<Sampled, SampleErro
     let band = opts.band * h;
     let to_i = |v: f32, up: bool| {
         let x = v as f64 / h;
-        let x = if up { (x + opts.band).ceil() + 1.0 } else { (x - opts.band).floor() - 1.0 };
+        let x = if up {
+            (x + opts.band).ceil() + 1.0
+        } else {
+            (x - opts.band).floor() - 1.0
+        };
         x.clamp(-1.0e9, 1.0e9) as i32
     };
-    let imin = IVec3::new(to_i(b.min.x, false), to_i(b.min.y, false), to_i(b.min.z, false));
-    let imax = IVec3::new(to_i(b.max.x, true), to_i(b.max.y, true), to_i(b.max.z, true));
+    let imin = IVec3::new(
+        to_i(b.min.x, false),
+        to_i(b.min.y, false),
+        to_i(b.min.z, false),
+    );
+    let imax = IVec3::new(
+        to_i(b.max.x, true),
+        to_i(b.max.y, true),
+        to_i(b.max.z, true),
+    );
     let lat = octree::Lattice {
         h,
         band,

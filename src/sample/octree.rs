@@ -99,7 +99,15 @@ pub(crate) fn descend(model: &Model, lat: &Lattice, imin: IVec3, imax: IVec3) ->
     for x in (r0.x..=r1.x).step_by(4096) {
         for y in (r0.y..=r1.y).step_by(4096) {
             for z in (r0.z..=r1.z).step_by(4096) {
-                coarse(model, lat, IVec3::new(x, y, z), 4096, model.program(), &mut top, &mut work);
+                coarse(
+                    model,
+                    lat,
+                    IVec3::new(x, y, z),
+                    4096,
+                    model.program(),
+                    &mut top,
+                    &mut work,
+                );
             }
         }
     }
@@ -146,7 +154,8 @@ fn coarse(
                 for z in 0..size / 128 {
                     for y in 0..size / 128 {
                         for x in 0..size / 128 {
-                            out.tiles.push((TileLevel::Tile128, origin + IVec3::new(x, y, z) * 128));
+                            out.tiles
+                                .push((TileLevel::Tile128, origin + IVec3::new(x, y, z) * 128));
                         }
                     }
                 }
@@ -190,7 +199,8 @@ fn fine(
             for z in 0..size / 8 {
                 for y in 0..size / 8 {
                     for x in 0..size / 8 {
-                        out.tiles.push((TileLevel::Tile8, origin + IVec3::new(x, y, z) * 8));
+                        out.tiles
+                            .push((TileLevel::Tile8, origin + IVec3::new(x, y, z) * 8));
                     }
                 }
             }
@@ -214,22 +224,31 @@ fn fine(
 
 /// Evaluates one leaf: culls 4³ and 2³ sub-cells whose band-dilated box the bounds decide,
 /// then evaluates the remaining voxels in one batch.
-fn leaf(model: &Model, lat: &Lattice, origin: IVec3, prog: &Program, out: &mut Region, ev: &mut Evaluator, batch: &mut Batch) {
+fn leaf(
+    model: &Model,
+    lat: &Lattice,
+    origin: IVec3,
+    prog: &Program,
+    out: &mut Region,
+    ev: &mut Evaluator,
+    batch: &mut Batch,
+) {
     let mut phi = [f32::INFINITY; LEAF_SIZE];
     let mut todo = LeafMask::default();
-    let set_block = |phi: &mut [f32; LEAF_SIZE], todo: &mut LeafMask, o: IVec3, n: i32, v: Option<f32>| {
-        for x in 0..n {
-            for y in 0..n {
-                for z in 0..n {
-                    let off = crate::grid::leaf_offset(o + IVec3::new(x, y, z));
-                    match v {
-                        Some(v) => phi[off] = v,
-                        None => todo.set_on(off),
+    let set_block =
+        |phi: &mut [f32; LEAF_SIZE], todo: &mut LeafMask, o: IVec3, n: i32, v: Option<f32>| {
+            for x in 0..n {
+                for y in 0..n {
+                    for z in 0..n {
+                        let off = crate::grid::leaf_offset(o + IVec3::new(x, y, z));
+                        match v {
+                            Some(v) => phi[off] = v,
+                            None => todo.set_on(off),
+                        }
                     }
                 }
             }
-        }
-    };
+        };
     if lat.sub_leaf {
         for c4 in children(origin, 8) {
             match classify(model, prog, &lat.cell_box(c4, 4), 4, &mut out.counters) {
@@ -238,8 +257,12 @@ fn leaf(model: &Model, lat: &Lattice, origin: IVec3, prog: &Program, out: &mut R
                 Class::Straddle(_) => {
                     for c2 in children(c4, 4) {
                         match classify(model, prog, &lat.cell_box(c2, 2), 2, &mut out.counters) {
-                            Class::Outside => set_block(&mut phi, &mut todo, c2, 2, Some(f32::INFINITY)),
-                            Class::Inside => set_block(&mut phi, &mut todo, c2, 2, Some(f32::NEG_INFINITY)),
+                            Class::Outside => {
+                                set_block(&mut phi, &mut todo, c2, 2, Some(f32::INFINITY))
+                            }
+                            Class::Inside => {
+                                set_block(&mut phi, &mut todo, c2, 2, Some(f32::NEG_INFINITY))
+                            }
                             Class::Straddle(_) => set_block(&mut phi, &mut todo, c2, 2, None),
                         }
                     }
@@ -254,7 +277,16 @@ fn leaf(model: &Model, lat: &Lattice, origin: IVec3, prog: &Program, out: &mut R
         .iter()
         .map(|&o| lat.position(origin + crate::grid::coord::leaf_offset_to_local(o)))
         .collect();
-    ev.eval_batch(model, prog, &points, Want { gradient: false, attributes: true }, batch);
+    ev.eval_batch(
+        model,
+        prog,
+        &points,
+        Want {
+            gradient: false,
+            attributes: true,
+        },
+        batch,
+    );
     out.counters.leaves_evaluated += 1;
     out.counters.field_evaluations += points.len() as u64;
     out.counters.leaf_program_primitives += prog.primitive_count() as u64;
