@@ -12,5 +12,7 @@ pub mod cli;
 pub mod grid;
 pub mod io;
 pub mod level_set;
+pub mod mesh;
 pub mod models;
+pub mod render;
 pub mod sample;

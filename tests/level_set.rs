@@ -145,6 +145,7 @@ fn check(name: &str, res: u32) -> Outcome {
     let bg = ls.background();
     assert_eq!(bg, (BAND * h) as f32);
     assert_eq!(ls.surface.background(), bg);
+    assert!(ls.surface.same_leaf_layout(&ls.color) && ls.surface.same_leaf_layout(&ls.part));
 
     // Accuracy over the active voxels.
     let (mut sum2, mut max, mut n) = (0.0f64, 0.0f64, 0u64);

@@ -171,7 +171,8 @@ fn helix_work(res: u32) -> String {
     let line = format!(
         "helix-1000 res {res}: {active} active voxels, {} field evaluations ({fe_per_active:.3} per active voxel), \
          {per_eval:.2} primitive evaluations per field evaluation, supporting primitives per evaluated voxel: \
-         brute force {brute_mean:.3}, counter {counter_mean:.3}, random sample {sample_mean:.3}; ratio {:.3}; {:.1} s",
+         brute force {brute_mean:.3}, counter {counter_mean:.3} (sums differ by {diff}), random sample \
+         {sample_mean:.3} ({prim_mismatch} of {SAMPLES} differ by compiled supports); ratio {:.3}; {:.1} s",
         c.field_evaluations,
         per_eval / brute_mean,
         t0.elapsed().as_secs_f64()

@@ -486,7 +486,11 @@ impl Evaluator {
         for j in 0..a {
             let o = (b + j) * n;
             for i in 0..n {
-                let wt = if scaled { weight(self.f[o + i] / m[i]) } else { weight(self.f[o + i]) };
+                let wt = if scaled {
+                    weight(self.f[o + i] / m[i])
+                } else {
+                    weight(self.f[o + i])
+                };
                 w[i] += wt;
                 wc[i] += self.c[o + i] * wt;
             }

@@ -74,10 +74,13 @@ impl Falloff {
                 let t = 1.0 - q;
                 (t * t * t, -3.0 * t * t)
             }
-            Falloff::Soft => (
-                self.value(q),
-                -22.0 / 9.0 + q * (34.0 / 9.0 - q * (12.0 / 9.0)),
-            ),
+            Falloff::Soft => {
+                // Where `value` clamped the rounding to 0 (just below q = 1, where the true
+                // slope is also ~0), the field is flat: keep the gradient consistent with it.
+                let v = self.value(q);
+                let dq = -22.0 / 9.0 + q * (34.0 / 9.0 - q * (12.0 / 9.0));
+                (v, if v > 0.0 { dq } else { 0.0 })
+            }
         }
     }
 

@@ -153,7 +153,10 @@ pub struct Interval {
 impl Interval {
     /// The interval `[lo, hi]`.
     pub fn new(lo: f32, hi: f32) -> Interval {
-        debug_assert!(!(lo > hi), "interval [{lo}, {hi}]");
+        debug_assert!(
+            lo <= hi || lo.is_nan() || hi.is_nan(),
+            "interval [{lo}, {hi}]"
+        );
         Interval { lo, hi }
     }
 

@@ -294,13 +294,13 @@ impl Program {
                             Interval::new(1.0 - kids[j].iv.hi, 1.0 - kids[j].iv.lo)
                         }
                     };
-                    for k in 1..a {
+                    for (k, kept) in keep.iter_mut().enumerate().take(a).skip(1) {
                         let best = (0..a)
                             .filter(|&j| j != k)
                             .map(|j| term(j).hi)
                             .fold(f32::INFINITY, f32::min);
                         if term(k).lo > best {
-                            keep[k] = false;
+                            *kept = false;
                         }
                     }
                 }

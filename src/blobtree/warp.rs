@@ -379,10 +379,13 @@ fn bend_inverse_box(b: &Aabb, kappa: f32, d: f32, sign: f32, m: f32) -> Aabb {
     let (alo, ahi) = if rho_min <= 1e-6 * inv || ray_hits {
         (f32::NEG_INFINITY, f32::INFINITY)
     } else {
-        let (lo, hi) = corners.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &(x, y)| {
-            let a = bend_angle(x, inv - y, end);
-            (lo.min(a), hi.max(a))
-        });
+        let (lo, hi) =
+            corners
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &(x, y)| {
+                    let a = bend_angle(x, inv - y, end);
+                    (lo.min(a), hi.max(a))
+                });
         (lo - margin_angle, hi + margin_angle)
     };
     let mirror = |lo: Vec3A, hi: Vec3A| {
@@ -577,11 +580,20 @@ mod tests {
                     let d = Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
                     let p = c + d.normalize_or_zero() * r * lcg(&mut s).abs();
                     let q = w.inverse(p);
-                    assert!((q - ic).length() <= ir * (1.0 + 1e-5) + 1e-6, "{w:?}: {p} -> {q} outside ball {ic} r {ir}");
+                    assert!(
+                        (q - ic).length() <= ir * (1.0 + 1e-5) + 1e-6,
+                        "{w:?}: {p} -> {q} outside ball {ic} r {ir}"
+                    );
                     let (_, j) = w.inverse_with_jacobian(p);
-                    let fro = (j.x_axis.length_squared() + j.y_axis.length_squared() + j.z_axis.length_squared()).sqrt();
+                    let fro = (j.x_axis.length_squared()
+                        + j.y_axis.length_squared()
+                        + j.z_axis.length_squared())
+                    .sqrt();
                     // ‖J‖₂ ≥ ‖J‖_F / √3: a coarse check that L bounds the Jacobian.
-                    assert!(fro / 3f32.sqrt() <= l * (1.0 + 1e-4), "{w:?}: |J|_F {fro} vs L {l}");
+                    assert!(
+                        fro / 3f32.sqrt() <= l * (1.0 + 1e-4),
+                        "{w:?}: |J|_F {fro} vs L {l}"
+                    );
                 }
             }
         }

@@ -36,6 +36,21 @@ pub struct Args {
     /// Evaluate whole leaves instead of culling 4³ and 2³ sub-cells (for comparisons).
     #[arg(long)]
     pub no_sub_leaf: bool,
+    /// Write the grids (surface, color, part; density with --fog) to this .vdb file.
+    #[arg(short = 'o', long)]
+    pub output: Option<PathBuf>,
+    /// Also write a `density` fog volume (0..1 across the band) for volume shaders.
+    #[arg(long, requires = "output")]
+    pub fog: bool,
+    /// Store float and vec3 values as 16-bit halves in the .vdb file.
+    #[arg(long, requires = "output")]
+    pub half: bool,
+    /// Render a preview picture of the level set (an 800x600 PNG; see `whorl render`).
+    #[arg(long, value_name = "OUT.png")]
+    pub preview: Option<PathBuf>,
+    /// Write the iso-surface as a mesh with normals, colours and part ids (.ply, .obj or .glb).
+    #[arg(long, value_name = "OUT.ply|.obj|.glb")]
+    pub mesh: Option<PathBuf>,
 }
 
 /// The JSON report (DESIGN.md, command line).
@@ -73,6 +88,8 @@ struct Timings {
     bounds: f64,
     sample: f64,
     level_set: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    mesh: Option<f64>,
     total: f64,
 }
 
@@ -85,7 +102,8 @@ pub fn run(a: Args) -> Result<()> {
 fn build(a: &Args) -> Result<()> {
     let t0 = Instant::now();
     let src = super::load_model(&a.model)?;
-    let model = Model::compile(&src.root).with_context(|| format!("cannot compile the model {}", a.model))?;
+    let model = Model::compile(&src.root)
+        .with_context(|| format!("cannot compile the model {}", a.model))?;
     let t_compile = t0.elapsed().as_secs_f64();
     let opts = match a.voxel_size {
         Some(h) => SampleOptions::new(h, a.band)?,
@@ -107,9 +125,37 @@ fn build(a: &Args) -> Result<()> {
     let t_ls = t2.elapsed().as_secs_f64();
     let active = ls.surface.active_voxel_count();
     if active == 0 {
-        bail!("the model {} has no surface at voxel size {}", src.name, opts.voxel_size);
+        bail!(
+            "the model {} has no surface at voxel size {}",
+            src.name,
+            opts.voxel_size
+        );
     }
-    let outputs: Vec<String> = Vec::new();
+    let mut outputs: Vec<String> = Vec::new();
+    if let Some(path) = &a.output {
+        super::ensure_parent(path)?;
+        let opts = crate::io::vdb::WriteOptions {
+            half: a.half,
+            ..Default::default()
+        };
+        crate::io::vdb::write_level_set(path, &ls, a.fog, &opts)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        outputs.push(path.display().to_string());
+    }
+    let mut t_mesh = None;
+    if let Some(path) = &a.mesh {
+        let t = Instant::now();
+        super::ensure_parent(path)?;
+        let mesh = crate::mesh::extract_level_set(&ls, &Default::default());
+        crate::mesh::write(&mesh, path)?;
+        t_mesh = Some(t.elapsed().as_secs_f64());
+        outputs.push(path.display().to_string());
+    }
+    if let Some(path) = &a.preview {
+        let img = crate::render::render(&ls, &crate::render::RenderOptions::default())?;
+        super::render::write(&img, path, None)?;
+        outputs.push(path.display().to_string());
+    }
     let mem = ls.surface.mem_bytes();
     eprintln!(
         "{}: voxel size {:.6}, {} active voxels in {} leaves, {} field evaluations ({:.2} per active voxel), {:.2} s",
@@ -148,10 +194,15 @@ fn build(a: &Args) -> Result<()> {
                 bounds: t_bounds,
                 sample: t_sample,
                 level_set: t_ls,
+                mesh: t_mesh,
                 total: t0.elapsed().as_secs_f64(),
             },
             peak_rss_bytes: super::peak_rss_bytes(),
-            grids: vec!["surface", "color", "part"],
+            grids: if a.fog {
+                vec!["surface", "color", "part", "density"]
+            } else {
+                vec!["surface", "color", "part"]
+            },
             outputs,
         };
         super::write_json(path, &report)?;

@@ -10,8 +10,14 @@ use crate::blobtree::Node;
 use crate::blobtree::scene::Scene;
 
 mod build;
+mod contact;
+mod csg;
+mod info;
+mod mesh;
 mod models;
+mod render;
 mod scene;
+mod thickness;
 
 /// Whorl: BlobTree models to sparse narrow-band volumes.
 #[derive(Parser, Debug)]
@@ -31,6 +37,19 @@ pub enum Command {
     Models,
     /// Write a built-in model (or re-write a scene) as a RON scene file.
     Scene(scene::Args),
+    /// Describe the grids of a .vdb file.
+    Info(info::Args),
+    /// Render a preview picture (PNG, and EXR layers) of a .vdb level set or a model.
+    Render(render::Args),
+    /// Measure the local wall thickness of a .vdb level set or a model (report, histogram,
+    /// thickness grid, coloured mesh and preview).
+    Thickness(thickness::Args),
+    /// CSG of two .vdb level sets on one lattice: union, intersection or difference.
+    Csg(csg::Args),
+    /// Precise contact modelling between two .vdb level sets (deformed objects and union).
+    Contact(contact::Args),
+    /// Mesh the iso-surface of a .vdb level set (.ply, .obj or .glb).
+    Mesh(mesh::Args),
 }
 
 /// Runs the parsed command line.
@@ -39,6 +58,12 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Build(a) => build::run(a),
         Command::Models => models::run(),
         Command::Scene(a) => scene::run(a),
+        Command::Info(a) => info::run(a),
+        Command::Render(a) => render::run(a),
+        Command::Thickness(a) => thickness::run(a),
+        Command::Csg(a) => csg::run(a),
+        Command::Contact(a) => contact::run(a),
+        Command::Mesh(a) => mesh::run(a),
     }
 }
 
@@ -57,7 +82,8 @@ pub fn load_model(model: &str) -> Result<ModelSource> {
     if model.ends_with(".ron") || path.is_file() {
         let scene = Scene::load(path)?;
         let name = if scene.name.is_empty() {
-            path.file_stem().map_or_else(|| model.to_string(), |s| s.to_string_lossy().into_owned())
+            path.file_stem()
+                .map_or_else(|| model.to_string(), |s| s.to_string_lossy().into_owned())
         } else {
             scene.name.clone()
         };
@@ -76,7 +102,8 @@ pub fn load_model(model: &str) -> Result<ModelSource> {
 /// Creates the parent folder of an output path if needed.
 pub fn ensure_parent(path: &Path) -> Result<()> {
     if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(d).with_context(|| format!("cannot create the folder {}", d.display()))?;
+        std::fs::create_dir_all(d)
+            .with_context(|| format!("cannot create the folder {}", d.display()))?;
     }
     Ok(())
 }

@@ -53,6 +53,7 @@ pub mod leaf;
 pub mod level_set;
 pub mod linear;
 pub mod mask;
+pub mod ops;
 mod sparse;
 pub mod transform;
 pub mod tree;
@@ -62,12 +63,12 @@ pub mod value;
 mod tests;
 
 pub use accessor::{Accessor, AccessorMut};
-pub use domain::SparseDomain;
 pub use coord::{
     Coord, INTERNAL16_DIM, INTERNAL16_SIZE, INTERNAL32_DIM, INTERNAL32_SIZE, LEAF_DIM, LEAF_SIZE,
     TileLevel, internal16_offset, internal16_origin, internal32_offset, internal32_origin,
     leaf_offset, leaf_origin,
 };
+pub use domain::SparseDomain;
 pub use internal::{Internal16Ref, Internal32Ref, Tile};
 pub use iter::{LeafIndices, TileEntry};
 pub use leaf::{Leaf, LeafMut};

@@ -4,6 +4,7 @@
 
 mod blocks;
 mod redistance;
+pub mod thickness;
 
 pub use crate::grid::LevelSet;
 pub use redistance::{NarrowBandOptions, narrow_band};

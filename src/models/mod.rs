@@ -5,6 +5,8 @@ use glam::DVec3;
 
 use crate::blobtree::{Falloff, Node};
 
+pub mod murex;
+
 /// A built-in model: its name pattern and one-line description.
 pub struct Builtin {
     /// The name (`helix-N` stands for any positive integer N).
@@ -32,6 +34,10 @@ pub const BUILTINS: &[Builtin] = &[
         description: "two points at (±0.6,0,0), visible radius 0.5 each, blended (Σ)",
     },
     Builtin {
+        name: "murex",
+        description: "the Murex cabritii shell of the chapter (eq 10.1-10.23, no textures), default parameters, seed 1",
+    },
+    Builtin {
         name: "helix-N",
         description: "N points on a conical helix, Wyvill fall-off, summed (the benchmark model shared with Fidget)",
     },
@@ -39,7 +45,9 @@ pub const BUILTINS: &[Builtin] = &[
 
 /// The error for an unknown model name.
 #[derive(Debug, thiserror::Error)]
-#[error("unknown model '{0}': expected a built-in name (see `whorl models`) or a path to a .ron scene")]
+#[error(
+    "unknown model '{0}': expected a built-in name (see `whorl models`) or a path to a .ron scene"
+)]
 pub struct UnknownModel(pub String);
 
 /// The tree of a built-in model.
@@ -48,6 +56,7 @@ pub fn builtin(name: &str) -> Result<Node, UnknownModel> {
         "sphere" => Node::point([0.0; 3], 1.0),
         "torus" => Node::circle([0.0; 3], [0.0, 1.0, 0.0], 1.0, 0.25),
         "capsule" => Node::segment([0.0, -1.0, 0.0], [0.0, 1.0, 0.0], 0.5),
+        "murex" => murex::builtin_murex(),
         "blend-pair" => Node::blend(vec![
             Node::point([-0.6, 0.0, 0.0], 0.5),
             Node::point([0.6, 0.0, 0.0], 0.5),
@@ -114,7 +123,10 @@ mod tests {
                 let f = m.field(Vec3A::from(p.as_vec3()));
                 let d = sd(p);
                 if d.abs() < 1e-6 {
-                    assert!((f - 0.5).abs() < 1e-5, "{name} at {p}: field {f} on the surface");
+                    assert!(
+                        (f - 0.5).abs() < 1e-5,
+                        "{name} at {p}: field {f} on the surface"
+                    );
                 } else {
                     assert_eq!(f > 0.5, d < 0.0, "{name} at {p}: field {f}, distance {d}");
                 }

@@ -1,0 +1,281 @@
+//! `whorl render FILE.vdb|MODEL -o OUT.png`: a preview picture (and EXR layers) of a level
+//! set, sampled from a model or read from a file.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+
+use crate::blobtree::Model;
+use crate::grid::Grid;
+use crate::io::vdb::{GridClass, GridData, VdbFile, VdbGrid};
+use crate::level_set::{LevelSet, NarrowBandOptions, narrow_band};
+use crate::render::{Image, RenderGrids, RenderOptions, render_grids, turntable_views};
+use crate::sample::{DEFAULT_BAND, SampleOptions, sample};
+
+/// Options of `whorl render`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A .vdb file, a built-in model name (see `whorl models`) or a .ron scene.
+    pub input: String,
+    /// The PNG to write (8-bit sRGB).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "800x600", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Camera azimuth about the y axis, degrees (0: looking from +z).
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+    pub azimuth: f64,
+    /// Camera elevation, degrees (positive: from above), within ±89.
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
+    pub elevation: f64,
+    /// Vertical field of view, degrees.
+    #[arg(long, default_value_t = 30.0)]
+    pub fov: f64,
+    /// Also write an OpenEXR with layers: beauty RGB, depth.Z, normal.XYZ, part.id.
+    #[arg(long)]
+    pub exr: Option<PathBuf>,
+    /// Write K views turning the azimuth by 360/K degrees each: OUT_000.png, OUT_001.png, …
+    #[arg(long, value_name = "K")]
+    pub turntable: Option<u32>,
+    /// Supersamples per pixel along each axis at edges (antialiasing; 1 = none).
+    #[arg(long, default_value_t = 2)]
+    pub samples: u32,
+    /// Ambient-occlusion rays per pixel (0 = none).
+    #[arg(long, default_value_t = 8)]
+    pub ao: u32,
+    /// No shadows from the key light.
+    #[arg(long)]
+    pub no_shadows: bool,
+    /// For a model: voxels along the longest side of its surface bounding box.
+    #[arg(long, default_value_t = 256, conflicts_with = "voxel_size")]
+    pub res: u32,
+    /// For a model: the voxel size in world units (instead of --res).
+    #[arg(long)]
+    pub voxel_size: Option<f64>,
+    /// For a model: half width of the narrow band, in voxels.
+    #[arg(long, default_value_t = DEFAULT_BAND)]
+    pub band: f64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// Parses `WIDTHxHEIGHT`.
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT (such as 800x600), got '{s}'"))?;
+    let p = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| (1..=16384).contains(&n))
+            .ok_or_else(|| format!("expected a width and height within 1..=16384, got '{s}'"))
+    };
+    Ok((p(w)?, p(h)?))
+}
+
+/// Runs the render.
+pub fn run(a: Args) -> Result<()> {
+    let pool = super::thread_pool(a.threads)?;
+    pool.install(|| run_in_pool(&a))
+}
+
+/// The options of `a` other than the input.
+fn options(a: &Args) -> RenderOptions {
+    RenderOptions {
+        width: a.size.0,
+        height: a.size.1,
+        azimuth: a.azimuth,
+        elevation: a.elevation,
+        fov_y: a.fov,
+        samples: a.samples,
+        ao_samples: a.ao,
+        shadows: !a.no_shadows,
+        ..RenderOptions::default()
+    }
+}
+
+fn run_in_pool(a: &Args) -> Result<()> {
+    let opts = options(a);
+    opts.validate()?;
+    if a.turntable == Some(0) {
+        bail!("--turntable needs at least 1 view");
+    }
+    let t0 = Instant::now();
+    let source = if a.input.ends_with(".vdb") {
+        Source::File(Box::new(read_vdb(Path::new(&a.input))?))
+    } else {
+        Source::Model(Box::new(sample_model(
+            &a.input,
+            a.res,
+            a.voxel_size,
+            a.band,
+        )?))
+    };
+    let t_ls = t0.elapsed().as_secs_f64();
+    let grids = source.grids()?;
+    if grids.inside_box().is_none() {
+        bail!("{} has no surface to render", a.input);
+    }
+    let t1 = Instant::now();
+    let views = match a.turntable {
+        Some(k) => turntable_views(&grids, &opts, k),
+        None => vec![opts],
+    };
+    let mut stats = crate::render::TraceStats::default();
+    for (i, v) in views.iter().enumerate() {
+        let img = render_grids(&grids, v)?;
+        stats.add(&img.stats);
+        let (png, exr) = match a.turntable {
+            Some(_) => (
+                numbered(&a.output, i),
+                a.exr.as_deref().map(|e| numbered(e, i)),
+            ),
+            None => (a.output.clone(), a.exr.clone()),
+        };
+        write(&img, &png, exr.as_deref())?;
+    }
+    eprintln!(
+        "{}: {} image(s) of {}x{} in {:.2} s (level set {:.2} s to {}); {} rays, {:.1} φ samples and {:.1} empty-block jumps per ray (jumps by block edge 8, 16, 32, …: {:?})",
+        a.input,
+        views.len(),
+        opts.width,
+        opts.height,
+        t1.elapsed().as_secs_f64(),
+        t_ls,
+        if matches!(source, Source::File(_)) {
+            "read"
+        } else {
+            "sample"
+        },
+        stats.rays,
+        stats.steps as f64 / stats.rays.max(1) as f64,
+        stats.skips.iter().sum::<u64>() as f64 / stats.rays.max(1) as f64,
+        stats.skips,
+    );
+    Ok(())
+}
+
+/// Where the level set comes from.
+enum Source {
+    /// Sampled from a model.
+    Model(Box<LevelSet>),
+    /// Read from a `.vdb` file.
+    File(Box<VdbFile>),
+}
+
+impl Source {
+    /// The grids to render: the level set (for a file, the `surface` float grid, else the
+    /// first float grid of class level set) with the `color`, `part` and `thickness` grids
+    /// of the same transform when the file has them.
+    fn grids(&self) -> Result<RenderGrids<'_>> {
+        let f = match self {
+            Source::Model(ls) => return Ok(RenderGrids::level_set(ls)),
+            Source::File(f) => f,
+        };
+        fn float(g: &VdbGrid) -> Option<&Grid<f32>> {
+            match &g.data {
+                GridData::Float(x) => Some(x),
+                _ => None,
+            }
+        }
+        let surface = f
+            .grids
+            .iter()
+            .find(|g| g.name == "surface" && float(g).is_some())
+            .or_else(|| f.grids.iter().find(|g| g.class == GridClass::LevelSet && float(g).is_some()))
+            .with_context(|| {
+                let names: Vec<String> = f.grids.iter().map(|g| format!("{} ({})", g.name, g.data.value_type())).collect();
+                format!(
+                    "the file has no level set to render (a float grid named 'surface' or of class 'level set'); its grids: {}",
+                    if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                )
+            })?;
+        let transform = surface.transform.as_uniform().with_context(|| {
+            format!(
+                "the grid '{}' has a {} transform; the renderer needs a uniform scale and translation",
+                surface.name,
+                surface.transform.map_type()
+            )
+        })?;
+        let same = |g: &&VdbGrid| g.transform.as_uniform() == Some(transform);
+        let by_name = |name: &str| f.grids.iter().filter(same).find(|g| g.name == name);
+        Ok(RenderGrids {
+            surface: float(surface).expect("a float grid"),
+            transform,
+            color: by_name("color").and_then(|g| match &g.data {
+                GridData::Vec3(x) => Some(x),
+                _ => None,
+            }),
+            part: by_name("part").and_then(|g| match &g.data {
+                GridData::Int(x) => Some(x),
+                _ => None,
+            }),
+            thickness: by_name("thickness").and_then(float),
+        })
+    }
+}
+
+/// Reads a `.vdb` file.
+fn read_vdb(path: &Path) -> Result<VdbFile> {
+    crate::io::vdb::read(path).with_context(|| format!("cannot read {}", path.display()))
+}
+
+/// Samples a model (built-in name or scene) into a level set.
+pub(super) fn sample_model(
+    model: &str,
+    res: u32,
+    voxel_size: Option<f64>,
+    band: f64,
+) -> Result<LevelSet> {
+    let src = super::load_model(model)?;
+    let m =
+        Model::compile(&src.root).with_context(|| format!("cannot compile the model {model}"))?;
+    let opts = match voxel_size {
+        Some(h) => SampleOptions::new(h, band)?,
+        None => SampleOptions::for_resolution(&m, res, band)?,
+    };
+    let s = sample(&m, &opts).with_context(|| format!("cannot sample the model {model}"))?;
+    Ok(narrow_band(s, &NarrowBandOptions::default()))
+}
+
+/// Writes the PNG and, if asked, the EXR of an image.
+pub(super) fn write(img: &Image, png: &Path, exr: Option<&Path>) -> Result<()> {
+    super::ensure_parent(png)?;
+    img.write_png(png)?;
+    if let Some(e) = exr {
+        super::ensure_parent(e)?;
+        img.write_exr(e)?;
+    }
+    Ok(())
+}
+
+/// `out.png` → `out_007.png` (view `i` of a turntable).
+fn numbered(path: &Path, i: usize) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}_{i:03}.{}", ext.to_string_lossy()),
+        None => format!("{stem}_{i:03}"),
+    };
+    path.with_file_name(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_and_names() {
+        assert_eq!(parse_size("640x480"), Ok((640, 480)));
+        assert!(parse_size("640").is_err() && parse_size("0x10").is_err());
+        assert_eq!(
+            numbered(Path::new("a/out.png"), 7),
+            PathBuf::from("a/out_007.png")
+        );
+    }
+}

@@ -1,0 +1,438 @@
+//! The streaming writer: header, then per grid its descriptor (offsets patched once known),
+//! compression flags, metadata, transform, topology and leaf buffers.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::io::{self, Seek, SeekFrom, Write};
+use std::path::Path;
+
+use super::meta::{MetaValue, write_meta_map, write_string};
+use super::value::VdbValue;
+use super::values::{EncodeBuffers, write_mask, write_values};
+use super::{
+    CREATOR, FILE_VERSION, GridDataRef, VdbError, VdbGrid, VdbGridRef, WriteOptions,
+    compression_to_string,
+};
+use crate::grid::{Grid, LEAF_SIZE};
+
+/// The library version written in the header: the OpenVDB release whose format Whorl
+/// follows (readers use it only for messages).
+const LIBRARY_VERSION: (u32, u32) = (10, 0);
+/// OpenVDB's magic number.
+pub(crate) const MAGIC: i64 = 0x5644_4220;
+/// Byte offset of the UUID in the header.
+const UUID_OFFSET: u64 = 8 + 4 + 4 + 4 + 1;
+/// Metadata the writer computes; entries of these names given by the caller are replaced.
+const COMPUTED: [&str; 9] = [
+    "class",
+    "name",
+    "file_bbox_min",
+    "file_bbox_max",
+    "file_voxel_count",
+    "file_mem_bytes",
+    "file_compression",
+    "is_saved_as_half_float",
+    "file_delayed_load",
+];
+
+/// Writes `grids` to `path` atomically (a temporary file in the same folder, renamed into
+/// place; on error `path` is left as it was).
+pub fn write(path: &Path, grids: &[VdbGrid], opts: &WriteOptions) -> Result<(), VdbError> {
+    let refs: Vec<VdbGridRef<'_>> = grids.iter().map(VdbGrid::as_ref).collect();
+    write_refs(path, &refs, opts)
+}
+
+/// [`write`] for borrowed grids.
+pub fn write_refs(
+    path: &Path,
+    grids: &[VdbGridRef<'_>],
+    opts: &WriteOptions,
+) -> Result<(), VdbError> {
+    validate(grids)?;
+    crate::io::write_atomic(path, |w| write_unchecked(w, grids, opts))?;
+    Ok(())
+}
+
+/// The bytes of a `.vdb` file holding `grids`.
+pub fn write_bytes(grids: &[VdbGridRef<'_>], opts: &WriteOptions) -> Result<Vec<u8>, VdbError> {
+    let mut c = io::Cursor::new(Vec::new());
+    write_to(&mut c, grids, opts)?;
+    Ok(c.into_inner())
+}
+
+/// Writes a `.vdb` file to any seekable sink, starting at its current position.
+pub fn write_to<W: Write + Seek>(
+    w: &mut W,
+    grids: &[VdbGridRef<'_>],
+    opts: &WriteOptions,
+) -> Result<(), VdbError> {
+    validate(grids)?;
+    write_unchecked(w, grids, opts)?;
+    Ok(())
+}
+
+/// Checks what a writer cannot write.
+fn validate(grids: &[VdbGridRef<'_>]) -> Result<(), VdbError> {
+    for g in grids {
+        g.transform
+            .validate()
+            .map_err(|what| VdbError::InvalidGrid {
+                grid: g.name.to_string(),
+                what,
+            })?;
+        if u32::try_from(g.name.len()).is_err() {
+            return Err(VdbError::InvalidGrid {
+                grid: g.name.chars().take(40).collect(),
+                what: "the name is longer than 4 GiB".into(),
+            });
+        }
+    }
+    if i32::try_from(grids.len()).is_err() {
+        return Err(VdbError::InvalidGrid {
+            grid: String::new(),
+            what: "more than 2³¹ grids".into(),
+        });
+    }
+    Ok(())
+}
+
+/// A sink that counts the bytes written and hashes them (for the content-derived UUID).
+struct Out<'w, W: Write + Seek> {
+    w: &'w mut W,
+    /// Bytes written since the start of the file.
+    pos: u64,
+    /// Position of the sink at the start of the file.
+    base: u64,
+    hash: [u64; 2],
+}
+
+impl<W: Write + Seek> Write for Out<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.w.write(buf)?;
+        self.absorb(&buf[..n]);
+        Ok(n)
+    }
+
+    fn write_all(&mut self, buf: &[u8]) -> io::Result<()> {
+        self.w.write_all(buf)?;
+        self.absorb(buf);
+        Ok(())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.w.flush()
+    }
+}
+
+impl<W: Write + Seek> Out<'_, W> {
+    /// FNV-1a, two lanes with different offsets: stable across platforms and releases.
+    fn absorb(&mut self, buf: &[u8]) {
+        const PRIME: u64 = 0x0000_0100_0000_01b3;
+        let [mut a, mut b] = self.hash;
+        for &x in buf {
+            a = (a ^ u64::from(x)).wrapping_mul(PRIME);
+            b = (b ^ u64::from(x ^ 0x5c)).wrapping_mul(PRIME);
+        }
+        self.hash = [a, b];
+        self.pos += buf.len() as u64;
+    }
+
+    /// Overwrites bytes at file offset `at` (not hashed), then returns to the end.
+    fn patch(&mut self, at: u64, bytes: &[u8]) -> io::Result<()> {
+        self.w.seek(SeekFrom::Start(self.base + at))?;
+        self.w.write_all(bytes)?;
+        self.w.seek(SeekFrom::Start(self.base + self.pos))?;
+        Ok(())
+    }
+}
+
+/// The whole file, grids already validated.
+fn write_unchecked<W: Write + Seek>(
+    w: &mut W,
+    grids: &[VdbGridRef<'_>],
+    opts: &WriteOptions,
+) -> io::Result<()> {
+    let base = w.stream_position()?;
+    let mut out = Out {
+        w,
+        pos: 0,
+        base,
+        hash: [0xcbf2_9ce4_8422_2325, 0x8422_2325_cbf2_9ce4],
+    };
+    let o = &mut out;
+    o.write_all(&MAGIC.to_le_bytes())?;
+    o.write_all(&FILE_VERSION.to_le_bytes())?;
+    o.write_all(&LIBRARY_VERSION.0.to_le_bytes())?;
+    o.write_all(&LIBRARY_VERSION.1.to_le_bytes())?;
+    o.write_all(&[1])?; // has grid offsets
+    o.write_all(&[b'0'; 36])?; // UUID, patched at the end
+    let file_meta: Vec<(&str, &MetaValue)> =
+        sorted_unique(opts.metadata.iter().map(|(k, v)| (k.as_str(), v)));
+    write_meta_map(o, &file_meta)?;
+    o.write_all(&(grids.len() as i32).to_le_bytes())?;
+    let names = unique_names(grids);
+    let mut buf = EncodeBuffers::default();
+    for (g, unique) in grids.iter().zip(&names) {
+        match g.data {
+            GridDataRef::Float(t) => write_grid(o, g, unique, t, opts, &mut buf)?,
+            GridDataRef::Vec3(t) => write_grid(o, g, unique, t, opts, &mut buf)?,
+            GridDataRef::Int(t) => write_grid(o, g, unique, t, opts, &mut buf)?,
+        }
+    }
+    let uuid = uuid_string(out.hash);
+    out.patch(UUID_OFFSET, uuid.as_bytes())?;
+    out.flush()
+}
+
+/// OpenVDB's unique names: a name used more than once, or empty, gets `\x1e<n>`.
+fn unique_names(grids: &[VdbGridRef<'_>]) -> Vec<String> {
+    let mut count: HashMap<&str, usize> = HashMap::new();
+    for g in grids {
+        *count.entry(g.name).or_default() += 1;
+    }
+    let mut used: HashSet<String> = HashSet::new();
+    grids
+        .iter()
+        .map(|g| {
+            let mut name = if g.name.is_empty() || count[g.name] > 1 {
+                format!("{}\x1e0", g.name)
+            } else {
+                g.name.to_string()
+            };
+            let mut n = 1;
+            while used.contains(&name) {
+                name = format!("{}\x1e{n}", g.name);
+                n += 1;
+            }
+            used.insert(name.clone());
+            name
+        })
+        .collect()
+}
+
+/// A version-4-shaped UUID from the content hash.
+fn uuid_string(h: [u64; 2]) -> String {
+    let mut bytes = [0u8; 16];
+    bytes[..8].copy_from_slice(&h[0].to_be_bytes());
+    bytes[8..].copy_from_slice(&h[1].to_be_bytes());
+    bytes[6] = (bytes[6] & 0x0f) | 0x40;
+    bytes[8] = (bytes[8] & 0x3f) | 0x80;
+    let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+    format!(
+        "{}-{}-{}-{}-{}",
+        &hex[0..8],
+        &hex[8..12],
+        &hex[12..16],
+        &hex[16..20],
+        &hex[20..32]
+    )
+}
+
+/// Entries sorted by name, the last of equal names kept (as OpenVDB's `std::map`).
+fn sorted_unique<'a>(
+    entries: impl Iterator<Item = (&'a str, &'a MetaValue)>,
+) -> Vec<(&'a str, &'a MetaValue)> {
+    let map: BTreeMap<&str, &MetaValue> = entries.collect();
+    map.into_iter().collect()
+}
+
+/// One grid: descriptor, then its data.
+fn write_grid<W: Write + Seek, T: VdbValue>(
+    o: &mut Out<'_, W>,
+    g: &VdbGridRef<'_>,
+    unique_name: &str,
+    grid: &Grid<T>,
+    opts: &WriteOptions,
+    buf: &mut EncodeBuffers,
+) -> io::Result<()> {
+    let half = opts.half && T::IS_REAL;
+    let flags = opts.compression.flags();
+    write_string(o, unique_name.as_bytes())?;
+    let mut type_name = format!("Tree_{}_5_4_3", T::VDB_TYPE_NAME);
+    if half {
+        type_name.push_str("_HalfFloat");
+    }
+    write_string(o, type_name.as_bytes())?;
+    write_string(o, b"")?; // instance parent
+    let offsets_at = o.pos;
+    o.write_all(&[0u8; 24])?;
+    let grid_pos = o.pos;
+    o.write_all(&flags.to_le_bytes())?;
+    write_grid_meta(o, g, grid, flags, half)?;
+    g.transform.write(o)?;
+    write_topology(o, grid, flags, half, buf)?;
+    let block_pos = o.pos;
+    write_buffers(o, grid, flags, half, buf)?;
+    let end_pos = o.pos;
+    let mut offsets = [0u8; 24];
+    offsets[..8].copy_from_slice(&(grid_pos as i64).to_le_bytes());
+    offsets[8..16].copy_from_slice(&(block_pos as i64).to_le_bytes());
+    offsets[16..].copy_from_slice(&(end_pos as i64).to_le_bytes());
+    o.patch(offsets_at, &offsets)
+}
+
+/// The grid's metadata: the caller's entries, the defaults and the computed statistics.
+fn write_grid_meta<W: Write + Seek, T: VdbValue>(
+    o: &mut Out<'_, W>,
+    g: &VdbGridRef<'_>,
+    grid: &Grid<T>,
+    flags: u32,
+    half: bool,
+) -> io::Result<()> {
+    let (lo, hi) = grid
+        .active_bbox()
+        .map(|(a, b)| (a.to_array(), b.to_array()))
+        .unwrap_or(([i32::MAX; 3], [i32::MIN; 3]));
+    let computed = [
+        ("class", MetaValue::String(g.class.as_str().into())),
+        ("name", MetaValue::String(g.name.into())),
+        ("file_bbox_min", MetaValue::Vec3i(lo)),
+        ("file_bbox_max", MetaValue::Vec3i(hi)),
+        (
+            "file_voxel_count",
+            MetaValue::Int64(i64::try_from(grid.active_voxel_count()).unwrap_or(i64::MAX)),
+        ),
+        (
+            "file_compression",
+            MetaValue::String(compression_to_string(flags)),
+        ),
+        ("is_saved_as_half_float", MetaValue::Bool(half)),
+    ];
+    let mut defaults = vec![
+        ("creator", MetaValue::String(CREATOR.into())),
+        ("is_local_space", MetaValue::Bool(false)),
+    ];
+    if T::VDB_TYPE_NAME == "vec3s" {
+        defaults.push(("vector_type", MetaValue::String("invariant".into())));
+    }
+    let user = g
+        .metadata
+        .iter()
+        .filter(|(k, _)| !COMPUTED.contains(&k.as_str()))
+        .map(|(k, v)| (k.as_str(), v));
+    let given: HashSet<&str> = g.metadata.iter().map(|(k, _)| k.as_str()).collect();
+    let defaults = defaults
+        .iter()
+        .filter(|(k, _)| !given.contains(k))
+        .map(|(k, v)| (*k, v));
+    let entries = sorted_unique(
+        defaults
+            .chain(user)
+            .chain(computed.iter().map(|(k, v)| (*k, v))),
+    );
+    write_meta_map(o, &entries)
+}
+
+/// The background (halved if stored as half), the root tiles and the root children with
+/// their internal nodes and leaf masks.
+fn write_topology<W: Write, T: VdbValue>(
+    o: &mut W,
+    grid: &Grid<T>,
+    flags: u32,
+    half: bool,
+    buf: &mut EncodeBuffers,
+) -> io::Result<()> {
+    let q = |v: T| if half { v.truncate_half() } else { v };
+    let bg = grid.background();
+    let mut b = Vec::with_capacity(64);
+    o.write_all(&1i32.to_le_bytes())?; // buffer count
+    q(bg).put(&mut b);
+    o.write_all(&b)?;
+    let tiles = grid.root_tiles();
+    let children = grid.root_children();
+    o.write_all(&(tiles.len() as u32).to_le_bytes())?;
+    o.write_all(&(children.len() as u32).to_le_bytes())?;
+    for (origin, tile) in tiles {
+        b.clear();
+        for c in origin.to_array() {
+            b.extend_from_slice(&c.to_le_bytes());
+        }
+        q(tile.value).put(&mut b);
+        b.push(u8::from(tile.active));
+        o.write_all(&b)?;
+    }
+    let mut slots: Vec<T> = Vec::new();
+    for n32 in children {
+        for c in n32.origin().to_array() {
+            o.write_all(&c.to_le_bytes())?;
+        }
+        let child_mask = n32.child_mask();
+        let value_mask = n32.value_mask();
+        write_mask(o, &child_mask)?;
+        write_mask(o, &value_mask)?;
+        n32.slot_values(&mut slots);
+        write_values(
+            o,
+            &slots,
+            &value_mask,
+            Some(&child_mask),
+            bg,
+            flags,
+            half,
+            buf,
+        )?;
+        for (_, n16) in n32.children() {
+            let child_mask = n16.child_mask();
+            let value_mask = n16.value_mask();
+            write_mask(o, child_mask)?;
+            write_mask(o, &value_mask)?;
+            n16.slot_values(&mut slots);
+            write_values(
+                o,
+                &slots,
+                &value_mask,
+                Some(child_mask),
+                bg,
+                flags,
+                half,
+                buf,
+            )?;
+            for (_, leaf) in n16.children() {
+                write_mask(o, leaf.value_mask())?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every leaf, in the topology's order: its value mask again, then its values.
+fn write_buffers<W: Write, T: VdbValue>(
+    o: &mut W,
+    grid: &Grid<T>,
+    flags: u32,
+    half: bool,
+    buf: &mut EncodeBuffers,
+) -> io::Result<()> {
+    let bg = grid.background();
+    for n32 in grid.root_children() {
+        for (_, n16) in n32.children() {
+            for (_, leaf) in n16.children() {
+                write_mask(o, leaf.value_mask())?;
+                let values: &[T; LEAF_SIZE] = leaf.values();
+                write_values(o, values, leaf.value_mask(), None, bg, flags, half, buf)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unique_names_follow_openvdb() {
+        use super::super::GridClass;
+        use crate::grid::Grid;
+        let g = Grid::new(0.0f32);
+        let mk = |name: &'static str| VdbGridRef {
+            name,
+            class: GridClass::Unknown,
+            transform: Default::default(),
+            data: GridDataRef::Float(&g),
+            metadata: &[],
+        };
+        let grids = [mk("a"), mk("b"), mk("a"), mk("")];
+        assert_eq!(unique_names(&grids), ["a\x1e0", "b", "a\x1e1", "\x1e0"]);
+        assert_eq!(uuid_string([0, 0]).len(), 36);
+    }
+}

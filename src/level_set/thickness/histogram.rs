@@ -1,0 +1,372 @@
+//! The histogram plot of a thickness [`Report`]: bars of the measured interior voxels per
+//! thickness bin, axes with ticks and labels in world units, the `--min` threshold as a red
+//! line and the saturated count as a note. Drawn into an RGB buffer with a built-in 5×7
+//! bitmap font and written as PNG (atomically).
+
+use std::io;
+use std::path::Path;
+
+use super::report::{Report, nice_step};
+
+/// Look of the plot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HistogramStyle {
+    /// Width in pixels (at least 320).
+    pub width: u32,
+    /// Height in pixels (at least 240).
+    pub height: u32,
+    /// The title line.
+    pub title: String,
+}
+
+impl Default for HistogramStyle {
+    fn default() -> Self {
+        HistogramStyle {
+            width: 960,
+            height: 600,
+            title: "LOCAL THICKNESS".to_string(),
+        }
+    }
+}
+
+/// An 8-bit RGB picture, rows top to bottom.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width × height × 3` bytes.
+    pub rgb: Vec<u8>,
+}
+
+type Rgb = [u8; 3];
+const WHITE: Rgb = [255, 255, 255];
+const BLACK: Rgb = [20, 20, 20];
+const GREY: Rgb = [225, 225, 225];
+const BAR: Rgb = [70, 120, 190];
+const BAR_EDGE: Rgb = [40, 75, 130];
+const RED: Rgb = [210, 40, 30];
+
+impl Image {
+    fn new(width: u32, height: u32) -> Image {
+        Image::blank(width, height, WHITE)
+    }
+
+    /// A picture of one colour.
+    pub fn blank(width: u32, height: u32, color: [u8; 3]) -> Image {
+        Image {
+            width,
+            height,
+            rgb: color.repeat((width * height) as usize),
+        }
+    }
+
+    /// Fills the inclusive pixel rectangle between two corners (clipped to the picture).
+    pub fn fill_rect(&mut self, x0: i32, y0: i32, x1: i32, y1: i32, color: [u8; 3]) {
+        self.rect(x0, y0, x1, y1, color);
+    }
+
+    /// Draws `s` with the built-in 5×7 font (upper case), top-left at (x, y), `scale`
+    /// pixels per font pixel; returns its width in pixels.
+    pub fn draw_text(&mut self, x: i32, y: i32, s: &str, scale: i32, color: [u8; 3]) -> i32 {
+        self.text(x, y, s, scale.max(1), color, false)
+    }
+
+    fn put(&mut self, x: i32, y: i32, c: Rgb) {
+        if x >= 0 && y >= 0 && (x as u32) < self.width && (y as u32) < self.height {
+            let i = ((y as u32 * self.width + x as u32) * 3) as usize;
+            self.rgb[i..i + 3].copy_from_slice(&c);
+        }
+    }
+
+    fn rect(&mut self, x0: i32, y0: i32, x1: i32, y1: i32, c: Rgb) {
+        for y in y0.min(y1)..=y0.max(y1) {
+            for x in x0.min(x1)..=x0.max(x1) {
+                self.put(x, y, c);
+            }
+        }
+    }
+
+    /// The pixel at (x, y).
+    pub fn pixel(&self, x: u32, y: u32) -> [u8; 3] {
+        let i = ((y * self.width + x) * 3) as usize;
+        [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
+    }
+
+    /// Text at (x, y) (top-left), `scale` pixels per font pixel; `vertical` runs it bottom
+    /// to top. Returns the advance in pixels.
+    fn text(&mut self, x: i32, y: i32, s: &str, scale: i32, c: Rgb, vertical: bool) -> i32 {
+        let mut pen = 0;
+        for ch in s.chars() {
+            let g = glyph(ch);
+            for (row, bits) in g.iter().enumerate() {
+                for col in 0..5 {
+                    if bits >> (4 - col) & 1 == 1 {
+                        for sy in 0..scale {
+                            for sx in 0..scale {
+                                let (gx, gy) = (pen + col * scale + sx, row as i32 * scale + sy);
+                                if vertical {
+                                    self.put(x + gy, y - gx, c);
+                                } else {
+                                    self.put(x + gx, y + gy, c);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            pen += 6 * scale;
+        }
+        pen
+    }
+}
+
+/// Width in pixels of `s` at `scale`.
+fn text_width(s: &str, scale: i32) -> i32 {
+    s.chars().count() as i32 * 6 * scale - scale
+}
+
+/// A 5×7 glyph (rows top to bottom, 5 bits each, MSB left); lower case is drawn as upper.
+fn glyph(c: char) -> [u8; 7] {
+    match c.to_ascii_uppercase() {
+        '0' => [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E],
+        '1' => [0x04, 0x0C, 0x04, 0x04, 0x04, 0x04, 0x0E],
+        '2' => [0x0E, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1F],
+        '3' => [0x1F, 0x02, 0x04, 0x02, 0x01, 0x11, 0x0E],
+        '4' => [0x02, 0x06, 0x0A, 0x12, 0x1F, 0x02, 0x02],
+        '5' => [0x1F, 0x10, 0x1E, 0x01, 0x01, 0x11, 0x0E],
+        '6' => [0x06, 0x08, 0x10, 0x1E, 0x11, 0x11, 0x0E],
+        '7' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08],
+        '8' => [0x0E, 0x11, 0x11, 0x0E, 0x11, 0x11, 0x0E],
+        '9' => [0x0E, 0x11, 0x11, 0x0F, 0x01, 0x02, 0x0C],
+        'A' => [0x0E, 0x11, 0x11, 0x11, 0x1F, 0x11, 0x11],
+        'B' => [0x1E, 0x11, 0x11, 0x1E, 0x11, 0x11, 0x1E],
+        'C' => [0x0E, 0x11, 0x10, 0x10, 0x10, 0x11, 0x0E],
+        'D' => [0x1C, 0x12, 0x11, 0x11, 0x11, 0x12, 0x1C],
+        'E' => [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x1F],
+        'F' => [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x10],
+        'G' => [0x0E, 0x11, 0x10, 0x17, 0x11, 0x11, 0x0F],
+        'H' => [0x11, 0x11, 0x11, 0x1F, 0x11, 0x11, 0x11],
+        'I' => [0x0E, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0E],
+        'J' => [0x07, 0x02, 0x02, 0x02, 0x02, 0x12, 0x0C],
+        'K' => [0x11, 0x12, 0x14, 0x18, 0x14, 0x12, 0x11],
+        'L' => [0x10, 0x10, 0x10, 0x10, 0x10, 0x10, 0x1F],
+        'M' => [0x11, 0x1B, 0x15, 0x15, 0x11, 0x11, 0x11],
+        'N' => [0x11, 0x11, 0x19, 0x15, 0x13, 0x11, 0x11],
+        'O' => [0x0E, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E],
+        'P' => [0x1E, 0x11, 0x11, 0x1E, 0x10, 0x10, 0x10],
+        'Q' => [0x0E, 0x11, 0x11, 0x11, 0x15, 0x12, 0x0D],
+        'R' => [0x1E, 0x11, 0x11, 0x1E, 0x14, 0x12, 0x11],
+        'S' => [0x0F, 0x10, 0x10, 0x0E, 0x01, 0x01, 0x1E],
+        'T' => [0x1F, 0x04, 0x04, 0x04, 0x04, 0x04, 0x04],
+        'U' => [0x11, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E],
+        'V' => [0x11, 0x11, 0x11, 0x11, 0x11, 0x0A, 0x04],
+        'W' => [0x11, 0x11, 0x11, 0x15, 0x15, 0x15, 0x0A],
+        'X' => [0x11, 0x11, 0x0A, 0x04, 0x0A, 0x11, 0x11],
+        'Y' => [0x11, 0x11, 0x11, 0x0A, 0x04, 0x04, 0x04],
+        'Z' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x10, 0x1F],
+        '.' => [0, 0, 0, 0, 0, 0x0C, 0x0C],
+        ',' => [0, 0, 0, 0, 0x0C, 0x04, 0x08],
+        '-' => [0, 0, 0, 0x1F, 0, 0, 0],
+        '+' => [0, 0x04, 0x04, 0x1F, 0x04, 0x04, 0],
+        '(' => [0x02, 0x04, 0x08, 0x08, 0x08, 0x04, 0x02],
+        ')' => [0x08, 0x04, 0x02, 0x02, 0x02, 0x04, 0x08],
+        ':' => [0, 0x0C, 0x0C, 0, 0x0C, 0x0C, 0],
+        '/' => [0, 0x01, 0x02, 0x04, 0x08, 0x10, 0],
+        '=' => [0, 0, 0x1F, 0, 0x1F, 0, 0],
+        '<' => [0x02, 0x04, 0x08, 0x10, 0x08, 0x04, 0x02],
+        '>' => [0x08, 0x04, 0x02, 0x01, 0x02, 0x04, 0x08],
+        '%' => [0x18, 0x19, 0x02, 0x04, 0x08, 0x13, 0x03],
+        '_' => [0, 0, 0, 0, 0, 0, 0x1F],
+        _ => [0; 7],
+    }
+}
+
+/// `v` with as many decimals as a tick step of `step` needs.
+fn label(v: f64, step: f64) -> String {
+    let decimals = if step >= 1.0 {
+        0
+    } else {
+        (-step.log10().floor()) as usize
+    };
+    let s = format!("{v:.decimals$}");
+    if s.starts_with('-') && s.trim_start_matches(['-', '0', '.']).is_empty() {
+        s[1..].to_string()
+    } else {
+        s
+    }
+}
+
+/// `v` to `digits` significant digits (no exponent).
+fn significant(v: f64, digits: i32) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().log10().floor() as i32;
+    let decimals = (digits - 1 - mag).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// Tick positions 0, step, 2·step, … ≤ max with about `n` ticks.
+fn ticks(max: f64, n: usize) -> (f64, Vec<f64>) {
+    let step = nice_step(max / n as f64);
+    let k = (max / step + 1e-9).floor() as usize;
+    (step, (0..=k).map(|i| i as f64 * step).collect())
+}
+
+/// Draws the histogram of `report` (see the module doc).
+pub fn draw_histogram(report: &Report, style: &HistogramStyle) -> Image {
+    let (w, h) = (style.width.max(320), style.height.max(240));
+    let mut img = Image::new(w, h);
+    let s = if w >= 800 { 2 } else { 1 };
+    let (left, right, top, bottom) = (
+        28 * s + 60 * s,
+        w as i32 - 24 * s,
+        44 * s,
+        h as i32 - 40 * s,
+    );
+    // Title and summary.
+    img.text(left, 8 * s, &style.title, s, BLACK, false);
+    let summary = match (report.mean, report.std, report.min, report.max) {
+        (Some(m), Some(sd), Some(lo), Some(hi)) => format!(
+            "N = {}  MEAN {}  STD {}  MIN {}  MAX {}",
+            report.measured_voxels,
+            significant(m, 4),
+            significant(sd, 2),
+            significant(lo, 4),
+            significant(hi, 4)
+        ),
+        _ => "NO MEASURED VOXELS".to_string(),
+    };
+    img.text(left, 8 * s + 10 * s, &summary, s, BLACK, false);
+    if report.saturated.voxels > 0 {
+        let note = match report.saturated.at_least {
+            Some(b) => format!(
+                "SATURATED: {} VOXELS (>= {})",
+                report.saturated.voxels,
+                significant(b, 4)
+            ),
+            None => format!("SATURATED: {} VOXELS", report.saturated.voxels),
+        };
+        let tw = text_width(&note, s);
+        img.text(right - tw, 8 * s + 20 * s, &note, s, RED, false);
+    }
+
+    let xmax = report
+        .histogram
+        .last()
+        .map_or(1.0, |b| b.hi)
+        .max(report.min_thickness.unwrap_or(0.0) * 1.05)
+        .max(1e-12);
+    let ymax_count = report
+        .histogram
+        .iter()
+        .map(|b| b.count)
+        .max()
+        .unwrap_or(0)
+        .max(1) as f64;
+    let (ystep, yt) = ticks(ymax_count, 5);
+    let ymax = (ymax_count / ystep).ceil() * ystep;
+    let (xstep, xt) = ticks(xmax, 8);
+    let px = |v: f64| left + ((v / xmax) * (right - left) as f64).round() as i32;
+    let py = |c: f64| bottom - ((c / ymax) * (bottom - top) as f64).round() as i32;
+
+    // Grid lines, bars, axes.
+    for &t in &yt {
+        img.rect(left, py(t), right, py(t), GREY);
+    }
+    for b in &report.histogram {
+        if b.count == 0 {
+            continue;
+        }
+        let (x0, x1, y) = (px(b.lo), px(b.hi), py(b.count as f64));
+        img.rect(x0, y, x1, bottom, BAR);
+        img.rect(x0, y, x1, y, BAR_EDGE);
+        img.rect(x0, y, x0, bottom, BAR_EDGE);
+        img.rect(x1, y, x1, bottom, BAR_EDGE);
+    }
+    img.rect(left, top, left + s - 1, bottom, BLACK);
+    img.rect(left, bottom, right, bottom + s - 1, BLACK);
+    for &t in &xt {
+        let x = px(t);
+        img.rect(x, bottom, x + s - 1, bottom + 4 * s, BLACK);
+        let l = label(t, xstep);
+        img.text(
+            x - text_width(&l, s) / 2,
+            bottom + 7 * s,
+            &l,
+            s,
+            BLACK,
+            false,
+        );
+    }
+    for &t in &yt {
+        let y = py(t);
+        img.rect(left - 4 * s, y, left, y + s - 1, BLACK);
+        let l = label(t, ystep);
+        img.text(
+            left - 6 * s - text_width(&l, s),
+            y - 3 * s,
+            &l,
+            s,
+            BLACK,
+            false,
+        );
+    }
+    let xl = "THICKNESS (WORLD UNITS)";
+    img.text(
+        (left + right - text_width(xl, s)) / 2,
+        bottom + 20 * s,
+        xl,
+        s,
+        BLACK,
+        false,
+    );
+    let yl = "VOXELS";
+    img.text(
+        6 * s,
+        (top + bottom + text_width(yl, s)) / 2,
+        yl,
+        s,
+        BLACK,
+        true,
+    );
+
+    // The minimum thickness.
+    if let Some(m) = report.min_thickness {
+        let x = px(m);
+        let mut y = top;
+        while y < bottom {
+            img.rect(x, y, x + s - 1, (y + 5 * s).min(bottom), RED);
+            y += 9 * s;
+        }
+        let l = format!("MIN {}", significant(m, 4));
+        let lw = text_width(&l, s);
+        let lx = if x + 4 * s + lw <= right {
+            x + 4 * s
+        } else {
+            x - 4 * s - lw
+        };
+        img.text(lx, top + 2 * s, &l, s, RED, false);
+    }
+    img
+}
+
+/// Encodes `img` as PNG into `w`.
+pub fn encode_png<W: io::Write>(img: &Image, w: W) -> io::Result<()> {
+    let mut enc = png::Encoder::new(w, img.width, img.height);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header().map_err(io::Error::other)?;
+    writer
+        .write_image_data(&img.rgb)
+        .map_err(io::Error::other)?;
+    writer.finish().map_err(io::Error::other)
+}
+
+/// Draws the histogram of `report` and writes it to `path` as PNG, atomically.
+pub fn write_histogram_png(path: &Path, report: &Report, style: &HistogramStyle) -> io::Result<()> {
+    let img = draw_histogram(report, style);
+    crate::io::write_atomic(path, |w| encode_png(&img, w))
+}

@@ -1,0 +1,79 @@
+//! The main body whorl (§10.4.1): the generating surface B_g (eq 10.9), whorl sections
+//! (eq 10.7), and the controlled blend of the sections into B_body (eq 10.8, 10.22).
+
+use super::params::MurexParams;
+use super::{bump_section, canal_line, color, part, varix};
+use crate::blobtree::Node;
+
+/// B_point (eq 10.5) of the body: a point at the section centre whose visible radius is
+/// `g_point_radius` (1 = the just-touching circle of radius D once placed by P).
+pub fn b_point(p: &MurexParams) -> Node {
+    Node::point([0.0; 3], p.g_point_radius)
+        .with_part(part::BODY)
+        .with_color(color::BODY)
+}
+
+/// B_g = f_transf(B_point) + f_transf(f_bend(f_taper(f_transf(B_line)))) (eq 10.9): the
+/// point blended with the bent, tapered canal line ([`canal_line`]), in the section frame.
+pub fn generating_surface(p: &MurexParams) -> Node {
+    Node::blend(vec![b_point(p), canal_line(p, 1.0, 1.0)])
+}
+
+/// The chapter's section number j = v_count·w + v (1-based; 1..=21) of whorl `w` (0-based)
+/// and varix `v` (1-based).
+pub fn section_index(p: &MurexParams, w: usize, v: usize) -> usize {
+    p.v_count * w + v
+}
+
+/// The angle of instance `i` (1..=g_count) of section (w, v): (3w + v − 1)θ_varix + θ_g·i
+/// (eq 10.7).
+pub fn section_angle(p: &MurexParams, w: usize, v: usize, i: usize) -> f64 {
+    (section_index(p, w, v) - 1) as f64 * p.theta_varix + p.theta_g() * i as f64
+}
+
+/// B_whorl_v^w = Σ_{i=1}^{5} P(B, (3w + v − 1)θ_varix + θ_g·i) (eq 10.7) for any generating
+/// surface `generator` (B_g in the model; a bare point in figures 10.4–10.5).
+pub fn whorl_section(p: &MurexParams, generator: &Node, w: usize, v: usize) -> Node {
+    let s = p.spiral();
+    Node::blend(
+        (1..=p.g_count)
+            .map(|i| s.place(generator.clone(), section_angle(p, w, v, i)))
+            .collect(),
+    )
+}
+
+/// f_control(L_blendpairs)(L_whorlsections) (eq 10.8): sections listed in spiral order, each
+/// group a pair of neighbours {(j − 1, j)} (0-based), so every section blends with its two
+/// neighbours only and unions with the rest.
+pub fn body_from_sections(sections: Vec<Node>) -> Node {
+    let n = sections.len();
+    if n == 1 {
+        return sections.into_iter().next().expect("one section");
+    }
+    let groups = (0..n - 1).map(|k| vec![k, k + 1]).collect();
+    Node::controlled(groups, sections)
+}
+
+/// B_vbwhorl_v^w = B_whorl_v^w + B_varix_v^w + B_bumpsection_v^w (eq 10.22, textures
+/// omitted): the section blended with its varix and its bump section. Issue 7 wraps the
+/// three terms in texture nodes here.
+pub fn vb_whorl(p: &MurexParams, seed: u64, w: usize, v: usize) -> Node {
+    let section = whorl_section(p, &generating_surface(p), w, v);
+    let mut terms = vec![section, varix(p, w, v)];
+    if let Some(b) = bump_section(p, seed, w, v) {
+        terms.push(b);
+    }
+    Node::blend(terms)
+}
+
+/// B_body (eq 10.22): the controlled blend of the w_count·v_count sections B_vbwhorl in
+/// spiral order (eq 10.8's pairing).
+pub fn body(p: &MurexParams, seed: u64) -> Node {
+    let mut sections = Vec::with_capacity(p.section_count());
+    for w in 0..p.w_count {
+        for v in 1..=p.v_count {
+            sections.push(vb_whorl(p, seed, w, v));
+        }
+    }
+    body_from_sections(sections)
+}

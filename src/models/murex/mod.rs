@@ -1,0 +1,166 @@
+//! The *Murex cabritii* shell of the seed chapter, §10.2–10.6 (eq 10.1–10.23), geometry
+//! without textures (issue 8).
+//!
+//! ```text
+//! B_murex = ((B_body − B_aperture) ∪ B_insidewall) + B_axspinerows          eq 10.23
+//! B_body  = f_control({(j, j+1)})(B_vbwhorl_v^w …)                             eq 10.22
+//! B_vbwhorl_v^w = B_whorl_v^w + B_varix_v^w + B_bumpsection_v^w               eq 10.22
+//! ```
+//!
+//! | eq | function |
+//! |---|---|
+//! | 10.1–10.4 | [`HelicoSpiral::radius`], [`HelicoSpiral::height`], [`HelicoSpiral::size`], [`HelicoSpiral::MUREX`] |
+//! | 10.5 | [`b_point`], [`b_line`] |
+//! | 10.6 | [`HelicoSpiral::place`] |
+//! | 10.7 | [`whorl_section`] |
+//! | 10.8 | [`body_from_sections`] (used by [`body`]) |
+//! | 10.9 | [`generating_surface`] (with [`canal_line`]) |
+//! | 10.10 | [`spine`] |
+//! | 10.11 | [`varix_base`] |
+//! | 10.12 | [`varix`] |
+//! | 10.13 | [`bump`] |
+//! | 10.14 | [`bump_set`] |
+//! | 10.15 | [`bump_section`] |
+//! | 10.16 | [`jittered_bump_scale`] |
+//! | §10.4.4 | [`axial_spine`], [`axial_row`], [`axial_spine_rows`] |
+//! | 10.17 | [`aperture_generating_surface`] |
+//! | 10.18 | [`aperture_whorl`] |
+//! | 10.19 | [`aperture`] |
+//! | 10.20 | [`body_with_opening`] |
+//! | 10.21 | [`body_with_aperture`] (with [`inside_wall`]) |
+//! | 10.22 | [`vb_whorl`], [`body`] |
+//! | 10.23 | [`murex`] |
+//!
+//! **Indexing.** Whorls count from 0 (w = 0 is the apex whorl, w_count − 1 the body whorl)
+//! and varices within a whorl from 1 (v = 1..=v_count). This is the reading under which the
+//! chapter's formulas agree with each other: section (w, v) spans
+//! ((3w + v − 1)θ_varix, (3w + v)θ_varix] (eq 10.7), its varix sits at its end, (3w + v)θ_varix
+//! (eq 10.12), its bump sets between the two (eq 10.15), and the last section (w = 6, v = 3)
+//! starts at (w_count·v_count − 1)θ_varix as eq 10.18 says. The chapter's linear section
+//! number is j = 3w + v ∈ 1..=21; the controlled blend's groups are 0-based, {(j − 1, j)}.
+//! (With v_count other than 3, "3" reads v_count throughout.)
+//!
+//! **Frames.** The pieces are built in the chapter frame (spire toward −y, see [`spiral`]);
+//! [`murex`] and the figures turn the result upright with [`upright`].
+//!
+//! **Parts and colours** (linear RGB, stand-ins until issue 7's textures):
+//! body 1, varix (spines + ridge) 2, bump 3, canal and axial spines 4, inside wall 5. The
+//! texture nodes of issue 7 can wrap the results of [`whorl_section`], [`varix`],
+//! [`bump_section`] and [`axial_spine_rows`] (f_textG / f_textF of eq 10.22–10.23): they
+//! are assembled in [`vb_whorl`] and [`murex`] only.
+//!
+//! **Randomness.** Every random choice (bump jitter, axial spine bends) comes from a
+//! `ChaCha8Rng` seeded with the model seed, one stream per section or row, so a given seed
+//! gives the same tree whatever else changes.
+
+mod aperture;
+mod body;
+mod bumps;
+mod canal;
+mod figures;
+mod params;
+pub mod spiral;
+mod varix;
+
+pub use aperture::{
+    aperture, aperture_generating_surface, aperture_protected_sections, aperture_whorl,
+    body_with_aperture, body_with_opening, inside_wall,
+};
+pub use body::{
+    b_point, body, body_from_sections, generating_surface, section_angle, section_index, vb_whorl,
+    whorl_section,
+};
+pub use bumps::{
+    BumpStage, bump, bump_section, bump_section_staged, bump_set, jittered_bump_scale,
+};
+pub use canal::{
+    AxialBend, CanalFrame, axial_row, axial_spine, axial_spine_rows, canal_frame, canal_line,
+    clip_to_reach,
+};
+pub use figures::{figure_models, figure_models_with};
+pub use params::{MurexParams, PARAM_NAMES};
+pub use spiral::HelicoSpiral;
+pub use varix::{VarixStage, b_line, spine, varix, varix_angle, varix_base, varix_base_staged};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::blobtree::Node;
+
+/// Part ids (set on every primitive).
+pub mod part {
+    /// The main body whorl (B_g's point).
+    pub const BODY: i32 = 1;
+    /// Varices: spines and ridge.
+    pub const VARIX: i32 = 2;
+    /// Bumps.
+    pub const BUMP: i32 = 3;
+    /// The canal line and the axial spines on it.
+    pub const CANAL: i32 = 4;
+    /// The inside wall of the aperture.
+    pub const INSIDE_WALL: i32 = 5;
+}
+
+/// Stand-in colours (linear RGB) per part, until the textures of issue 7.
+pub mod color {
+    /// Body: a warm cream (sRGB ≈ 230, 205, 170).
+    pub const BODY: [f64; 3] = [0.79, 0.61, 0.40];
+    /// Varices: chestnut brown (sRGB ≈ 140, 90, 60).
+    pub const VARIX: [f64; 3] = [0.26, 0.10, 0.045];
+    /// Bumps: tan (sRGB ≈ 205, 165, 120).
+    pub const BUMP: [f64; 3] = [0.61, 0.38, 0.19];
+    /// Canal and axial spines: light brown (sRGB ≈ 175, 125, 85).
+    pub const CANAL: [f64; 3] = [0.43, 0.21, 0.09];
+    /// Inside wall: glossy pinkish white (sRGB ≈ 240, 222, 215).
+    pub const INSIDE_WALL: [f64; 3] = [0.87, 0.73, 0.68];
+    /// Figure 10.5's alternating section colours: dark.
+    pub const DARK: [f64; 3] = [0.18, 0.09, 0.05];
+    /// Figure 10.5's alternating section colours: light.
+    pub const LIGHT: [f64; 3] = [0.85, 0.75, 0.6];
+}
+
+/// The random stream for one purpose of a model seed (sections and rows draw from their own
+/// streams, so the same seed gives the same choices whatever else changes).
+pub(crate) fn rng_for(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(stream);
+    r
+}
+
+/// Random streams: bumps of section k use `BUMP_STREAM + k`, axial row r `AXIAL_STREAM + r`.
+pub(crate) const BUMP_STREAM: u64 = 1 << 20;
+pub(crate) const AXIAL_STREAM: u64 = 2 << 20;
+
+/// The end of the body (the last varix, at the aperture's lip): w_count·v_count·θ_varix.
+pub fn end_angle(p: &MurexParams) -> f64 {
+    p.section_count() as f64 * p.theta_varix
+}
+
+/// Turns a chapter-frame model upright: 180° about x (the spire now points +y, later whorls
+/// are lower, the canal points −y; a rotation, so the shell stays dextral), then about y so
+/// that the aperture of a shell ending at `end_theta` faces +z (toward a default camera).
+/// The apex stays at the origin.
+pub fn upright(node: Node, end_theta: f64) -> Node {
+    node.rotate(180.0, [1.0, 0.0, 0.0])
+        .rotate(end_theta.rem_euclid(360.0), [0.0, 1.0, 0.0])
+}
+
+/// B_murex (eq 10.23, without the textures): ((B_body − B_aperture) ∪ B_insidewall) +
+/// B_axspinerows, turned [`upright`]. `seed` drives every random choice.
+pub fn murex(params: &MurexParams, seed: u64) -> Node {
+    upright(murex_chapter_frame(params, seed), end_angle(params))
+}
+
+/// [`murex`] before [`upright`]: in the chapter frame.
+pub fn murex_chapter_frame(params: &MurexParams, seed: u64) -> Node {
+    let shell = body_with_aperture(params, body(params, seed));
+    match axial_spine_rows(params, seed) {
+        Some(rows) => Node::blend(vec![shell, rows]),
+        None => shell,
+    }
+}
+
+/// The built-in `murex` model: default parameters, seed 1.
+pub fn builtin_murex() -> Node {
+    murex(&MurexParams::default(), 1)
+}

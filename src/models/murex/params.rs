@@ -1,0 +1,632 @@
+//! [`MurexParams`]: every number of the *Murex cabritii* model, the chapter's and the
+//! estimated ones, loadable from RON and overridable by `key=value`.
+//!
+//! The chapter publishes the helico-spiral (eq 10.4), the whorl and varix counts and angles
+//! (§10.3), the spine construction (eq 10.10: bend 30° over 4 units, taperX 4/δ, taperZ 8/δ,
+//! z-scale 3), the bump scale (1.4, 1.0, 1.5) and jitter σ = μ/10 (eq 10.13, 10.16), the blend
+//! exponent 3, five bump sets per section, 5–6 spines per axial row bent 3°–9° one to three
+//! times, and 7 aperture instances (eq 10.18). Everything else (the spine tables δ_i^w and
+//! α_i, r_a, the canal line, the bump size, the aperture shrink factors, the inside wall) is
+//! in Galbraith's thesis, which was not available (MATH.md §8): the defaults below are
+//! estimates from the text and the photograph's description, tuned by looking at renders.
+//! Lengths are in section-frame units (one unit = D(θ) of the instance, see
+//! [`super::spiral`]); angles in degrees.
+//!
+//! α, the angle of a spine or bump around the cross-section, is measured in the section's
+//! xy-plane from local +x (radially away from the shell axis) toward local +y (along the axis,
+//! away from the apex, i.e. *down* toward the canal once the shell is upright): α = −90° points
+//! toward the apex (the shoulder), α = 0 straight out, α = +90° toward the canal. In the spire
+//! the previous whorl covers the directions near −112° and the next whorl those near +67°, so
+//! spire spines lie in about [−90°, +55°]; the body whorl (the last) also shows its base.
+
+use std::path::Path;
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+/// All parameters of the model (see the module doc). `Default` is the tuned model; a RON
+/// file may give any subset of the fields (the rest keep their defaults).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MurexParams {
+    /// β of eq 10.4 (degrees).
+    pub beta: f64,
+    /// ρ of eq 10.4.
+    pub rho: f64,
+    /// R₀ of eq 10.4.
+    pub r0: f64,
+    /// w_count: whorls (§10.3: 7).
+    pub w_count: usize,
+    /// v_count: varices, and so sections, per whorl (§10.3: 3).
+    pub v_count: usize,
+    /// θ_varix: the angle between successive varices (§10.3: 116°, θ_whorl = 348°).
+    pub theta_varix: f64,
+    /// Instances of B_g per whorl section (eq 10.7: 5, so θ_g = θ_varix/5).
+    pub g_count: usize,
+
+    /// Visible radius of B_g's point (eq 10.9), in units of D: 1 is the just-touching circle.
+    pub g_point_radius: f64,
+    /// Where the canal line of B_g starts, (x, y) in the section frame (eq 10.9): inside the
+    /// point, on its side toward the canal (+y) and the axis (−x).
+    pub canal_start: [f64; 2],
+    /// Length of the canal line (units of D).
+    pub canal_length: f64,
+    /// Visible radius of the canal line at its start.
+    pub canal_radius: f64,
+    /// Visible radius of the canal line at its tip, reached through the taper warp
+    /// (taper amount = (start/tip − 1)/length).
+    pub canal_tip_radius: f64,
+    /// Tilt of the canal line's start from +y toward the shell axis (degrees).
+    pub canal_tilt: f64,
+    /// Bend of the canal line back toward +y, away from the axis (degrees over its whole
+    /// length); = `canal_tilt` makes its tip parallel to the axis.
+    pub canal_bend: f64,
+
+    /// Visible radius of the unit line B_line of a varix spine (eq 10.10), before
+    /// scale(1, δ, 3): the spine's base is this wide (3× along the spiral).
+    pub spine_radius: f64,
+    /// The bend of eq 10.10 (30°).
+    pub spine_bend_degrees: f64,
+    /// The bend distance of eq 10.10 (4 units).
+    pub spine_bend_distance: f64,
+    /// The z-scale of eq 10.10 (3): spines are wider along the spiral at their base.
+    pub spine_z_scale: f64,
+    /// The numerator of taperX = n/δ (eq 10.10: 4).
+    pub spine_taper_x: f64,
+    /// The numerator of taperZ = n/δ (eq 10.10: 8).
+    pub spine_taper_z: f64,
+    /// r_a of eq 10.11: the distance of a spine's base from the section centre.
+    pub r_a: f64,
+    /// α_i per whorl (eq 10.11), degrees; s_count of whorl w is `spine_angles[w].len()`.
+    pub spine_angles: Vec<Vec<f64>>,
+    /// δ_i^w per whorl (eq 10.10): spine lengths, same shape as `spine_angles`.
+    pub spine_sizes: Vec<Vec<f64>>,
+    /// Ring radius of the varix's circle primitive (the toroidal ridge of eq 10.11).
+    pub ridge_ring_radius: f64,
+    /// Visible radius of the ridge.
+    pub ridge_radius: f64,
+    /// The super-elliptic exponent of the varix and of the bumps (§10.4.2–3: 3).
+    pub blend_n: f64,
+
+    /// Visible radius of the point of B_bump, before scale(s_x, s_y, s_z) (eq 10.13).
+    pub bump_radius: f64,
+    /// (s_x, s_y, s_z) of eq 10.13: (1.4, 1.0, 1.5); x is the height above the surface, y
+    /// around the cross-section, z along the spiral.
+    pub bump_scale: [f64; 3],
+    /// The distance of a bump's centre from the section centre (eq 10.14 uses r_a; the bumps
+    /// sit nearer the surface than the spines' bases, so they have their own value).
+    pub bump_r_a: f64,
+    /// The relative standard deviation of the bump sizes (eq 10.16: 1/10).
+    pub bump_jitter: f64,
+    /// Extra size of the bumps toward the top and bottom of the whorl (§10.4.3, "a localised
+    /// method … additional relief"): sizes are multiplied by 1 + boost·|sin α|.
+    pub bump_polar_boost: f64,
+    /// Bump sets per section (eq 10.15: 5, at i/6 of the way between two varices).
+    pub bump_sets: usize,
+
+    /// Spines in each axial row on the canal of the last whorl, one row per varix (§10.4.4:
+    /// 5–6); the number of rows is v_count (missing entries repeat the last).
+    pub axial_counts: Vec<usize>,
+    /// Where along the canal line the first and last spine of a row sit (fractions of
+    /// `canal_length`).
+    pub axial_span: [f64; 2],
+    /// Lengths δ of the first and last spine of a row (units of D; linear in between).
+    pub axial_sizes: [f64; 2],
+    /// Visible radius of an axial spine's unit line (like `spine_radius`).
+    pub axial_radius: f64,
+    /// The z-scale of an axial spine's base (like eq 10.10's 3).
+    pub axial_z_scale: f64,
+    /// Tilt of the axial spines from the canal's outward normal toward the apex (degrees).
+    pub axial_tilt: f64,
+    /// Random bend angle range per bend (§10.4.4: 3°–9°).
+    pub axial_bend_range: [f64; 2],
+    /// Random number of bends per spine (§10.4.4: 1–3).
+    pub axial_bend_count: [usize; 2],
+    /// Clip each bent axial spine to a ball holding its support ([`super::clip_to_reach`]):
+    /// the field is unchanged, the bounds stay tight (nested bends make them loose).
+    pub axial_clip: bool,
+
+    /// Instances of B_g_aperture (eq 10.18: 7, i.e. two past the end of the body).
+    pub aperture_count: usize,
+    /// Visible radius of B_g_aperture's point relative to B_g's (eq 10.17, "slightly
+    /// smaller"); 1 − this is about the wall thickness at the opening, in units of the
+    /// blended tube radius.
+    pub aperture_shrink: f64,
+    /// Canal line radius of B_g_aperture relative to B_g's (a narrowly open canal).
+    pub aperture_canal_shrink: f64,
+    /// Length of B_g_aperture's canal line relative to B_g's.
+    pub aperture_canal_length: f64,
+    /// The inverted cone of eq 10.17: its base lies this fraction of the way from the section
+    /// centre to the previous whorl's centre.
+    pub aperture_cone_reach: f64,
+    /// Radius of the cone's base disc (units of D).
+    pub aperture_cone_radius: f64,
+    /// Visible radius around the cone's solid (rounds its edges).
+    pub aperture_cone_round: f64,
+
+    /// Instances of the inside wall (eq 10.21), at the last instances of the aperture.
+    pub inside_wall_count: usize,
+    /// Where the inside wall lies: this fraction of the way from the section centre toward
+    /// the previous whorl's centre (the parietal side of the aperture).
+    pub inside_wall_reach: f64,
+    /// Semi-axes of one inside-wall ellipsoid: (thickness toward the previous whorl, width
+    /// around the cross-section, length along the spiral).
+    pub inside_wall_size: [f64; 3],
+}
+
+impl Default for MurexParams {
+    fn default() -> Self {
+        MurexParams {
+            beta: 22.5,
+            rho: 1.3,
+            r0: 0.2,
+            w_count: 7,
+            v_count: 3,
+            theta_varix: 116.0,
+            g_count: 5,
+
+            g_point_radius: 1.0,
+            canal_start: [-0.2, 0.6],
+            canal_length: 6.0,
+            canal_radius: 0.6,
+            canal_tip_radius: 0.2,
+            canal_tilt: 45.0,
+            canal_bend: 30.0,
+
+            spine_radius: 0.22,
+            spine_bend_degrees: 30.0,
+            spine_bend_distance: 4.0,
+            spine_z_scale: 3.0,
+            spine_taper_x: 4.0,
+            spine_taper_z: 8.0,
+            r_a: 0.9,
+            spine_angles: vec![
+                vec![-45.0, 5.0],
+                vec![-55.0, -10.0, 30.0],
+                vec![-60.0, -20.0, 20.0],
+                vec![-65.0, -30.0, 5.0, 40.0],
+                vec![-70.0, -35.0, 0.0, 40.0],
+                vec![-75.0, -45.0, -10.0, 20.0, 50.0],
+                vec![-80.0, -50.0, -20.0, 10.0, 40.0, 70.0, 100.0],
+            ],
+            spine_sizes: vec![
+                vec![0.9, 0.7],
+                vec![1.2, 0.9, 0.8],
+                vec![1.5, 1.1, 0.9],
+                vec![1.8, 1.3, 1.1, 0.9],
+                vec![2.1, 1.5, 1.3, 1.0],
+                vec![2.5, 1.8, 1.5, 1.2, 1.0],
+                vec![3.2, 2.4, 2.0, 1.8, 1.6, 1.4, 1.2],
+            ],
+            ridge_ring_radius: 1.05,
+            ridge_radius: 0.35,
+            blend_n: 3.0,
+
+            bump_radius: 0.2,
+            bump_scale: [1.4, 1.0, 1.5],
+            bump_r_a: 0.95,
+            bump_jitter: 0.1,
+            bump_polar_boost: 0.3,
+            bump_sets: 5,
+
+            axial_counts: vec![6, 5, 6],
+            axial_span: [0.3, 0.9],
+            axial_sizes: [2.2, 1.0],
+            axial_radius: 0.2,
+            axial_z_scale: 2.0,
+            axial_tilt: 25.0,
+            axial_bend_range: [3.0, 9.0],
+            axial_bend_count: [1, 3],
+            axial_clip: true,
+
+            aperture_count: 7,
+            aperture_shrink: 0.8,
+            aperture_canal_shrink: 0.45,
+            aperture_canal_length: 0.9,
+            aperture_cone_reach: 0.9,
+            aperture_cone_radius: 0.5,
+            aperture_cone_round: 0.15,
+
+            inside_wall_count: 4,
+            inside_wall_reach: 0.45,
+            inside_wall_size: [0.18, 0.9, 0.9],
+        }
+    }
+}
+
+/// Parses one RON value for `key`. A fixed-size array such as `bump_scale` is a tuple in
+/// RON, `(1.4, 1.0, 1.5)`; the list form `[1.4, 1.0, 1.5]` is accepted too.
+fn parse<T: DeserializeOwned>(key: &str, value: &str) -> Result<T, String> {
+    let v = value.trim();
+    ron::from_str(v).or_else(|e| {
+        let as_tuple = v
+            .strip_prefix('[')
+            .and_then(|r| r.strip_suffix(']'))
+            .map(|inner| format!("({inner})"));
+        as_tuple
+            .and_then(|t| ron::from_str(&t).ok())
+            .ok_or_else(|| format!("bad value for murex parameter '{key}': '{value}': {e}"))
+    })
+}
+
+macro_rules! param_fields {
+    ($($f:ident),* $(,)?) => {
+        /// The parameter names (the fields of [`MurexParams`]), for `set` and error messages.
+        pub const PARAM_NAMES: &[&str] = &[$(stringify!($f)),*];
+
+        impl MurexParams {
+            fn set_field(&mut self, key: &str, value: &str) -> Result<(), String> {
+                match key {
+                    $(stringify!($f) => self.$f = parse(key, value)?,)*
+                    _ => {
+                        return Err(format!(
+                            "unknown murex parameter '{key}'; the parameters are: {}",
+                            PARAM_NAMES.join(", ")
+                        ))
+                    }
+                }
+                Ok(())
+            }
+        }
+    };
+}
+
+param_fields!(
+    beta,
+    rho,
+    r0,
+    w_count,
+    v_count,
+    theta_varix,
+    g_count,
+    g_point_radius,
+    canal_start,
+    canal_length,
+    canal_radius,
+    canal_tip_radius,
+    canal_tilt,
+    canal_bend,
+    spine_radius,
+    spine_bend_degrees,
+    spine_bend_distance,
+    spine_z_scale,
+    spine_taper_x,
+    spine_taper_z,
+    r_a,
+    spine_angles,
+    spine_sizes,
+    ridge_ring_radius,
+    ridge_radius,
+    blend_n,
+    bump_radius,
+    bump_scale,
+    bump_r_a,
+    bump_jitter,
+    bump_polar_boost,
+    bump_sets,
+    axial_counts,
+    axial_span,
+    axial_sizes,
+    axial_radius,
+    axial_z_scale,
+    axial_tilt,
+    axial_bend_range,
+    axial_bend_count,
+    axial_clip,
+    aperture_count,
+    aperture_shrink,
+    aperture_canal_shrink,
+    aperture_canal_length,
+    aperture_cone_reach,
+    aperture_cone_radius,
+    aperture_cone_round,
+    inside_wall_count,
+    inside_wall_reach,
+    inside_wall_size,
+);
+
+impl MurexParams {
+    /// Reads a RON file holding a (possibly partial) `MurexParams` struct, e.g.
+    /// `(w_count: 5, canal_length: 4.0)`, and validates it.
+    pub fn from_ron_file(path: impl AsRef<Path>) -> Result<MurexParams, String> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read murex parameters {}: {e}", path.display()))?;
+        MurexParams::from_ron_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Parses RON text (see [`MurexParams::from_ron_file`]).
+    pub fn from_ron_str(text: &str) -> Result<MurexParams, String> {
+        let p: MurexParams = ron::from_str(text).map_err(|e| e.to_string())?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// The parameters as RON text (every field).
+    pub fn to_ron_string(&self) -> String {
+        ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
+            .expect("plain data serialises")
+    }
+
+    /// Sets the field `key` (a field name, see [`PARAM_NAMES`]) from a RON value: a number
+    /// (`canal_length`, `3`), a list (`[6, 5, 6]`, `[[0.9, 0.7], …]`). On an unknown key, a
+    /// value of the wrong type or a value that breaks a rule, returns the reason and leaves
+    /// the parameters unchanged.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
+        let mut next = self.clone();
+        next.set_field(key.trim(), value)?;
+        next.validate()
+            .map_err(|e| format!("murex parameter '{}' = '{value}': {e}", key.trim()))?;
+        *self = next;
+        Ok(())
+    }
+
+    /// [`MurexParams::set`] from one `key=value` string (the form of `--param`).
+    pub fn set_assignment(&mut self, assignment: &str) -> Result<(), String> {
+        let (k, v) = assignment.split_once('=').ok_or_else(|| {
+            format!("expected key=value for a murex parameter, got '{assignment}'")
+        })?;
+        self.set(k, v)
+    }
+
+    /// Checks the rules the types cannot hold; the first violation, in words.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} must be a finite number > 0, got {v}"))
+            }
+        };
+        let fin = |name: &str, v: f64| {
+            if v.is_finite() && v.abs() <= 1e6 {
+                Ok(())
+            } else {
+                Err(format!("{name} must be a finite number, got {v}"))
+            }
+        };
+        let frac = |name: &str, v: f64| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("{name} must be within [0, 1], got {v}"))
+            }
+        };
+        if !(self.beta > 0.0 && self.beta < 90.0) {
+            return Err(format!(
+                "beta must be within (0, 90) degrees, got {}",
+                self.beta
+            ));
+        }
+        if !(self.rho > 1.0 && self.rho.is_finite()) {
+            return Err(format!("rho must be > 1, got {}", self.rho));
+        }
+        pos("r0", self.r0)?;
+        if !(1..=64).contains(&self.w_count) {
+            return Err(format!(
+                "w_count must be within [1, 64], got {}",
+                self.w_count
+            ));
+        }
+        if !(1..=12).contains(&self.v_count) {
+            return Err(format!(
+                "v_count must be within [1, 12], got {}",
+                self.v_count
+            ));
+        }
+        if !(1..=64).contains(&self.g_count) {
+            return Err(format!(
+                "g_count must be within [1, 64], got {}",
+                self.g_count
+            ));
+        }
+        if !(self.theta_varix > 0.0 && self.theta_varix <= 360.0) {
+            return Err(format!(
+                "theta_varix must be within (0, 360] degrees, got {}",
+                self.theta_varix
+            ));
+        }
+        pos("g_point_radius", self.g_point_radius)?;
+        for (i, c) in self.canal_start.iter().enumerate() {
+            fin(&format!("canal_start[{i}]"), *c)?;
+        }
+        pos("canal_length", self.canal_length)?;
+        pos("canal_radius", self.canal_radius)?;
+        pos("canal_tip_radius", self.canal_tip_radius)?;
+        if self.canal_tip_radius > self.canal_radius {
+            return Err(format!(
+                "canal_tip_radius ({}) must not exceed canal_radius ({}): the taper only narrows",
+                self.canal_tip_radius, self.canal_radius
+            ));
+        }
+        if self.canal_tilt.abs() > 180.0 {
+            return Err(format!(
+                "canal_tilt must be within [-180, 180] degrees, got {}",
+                self.canal_tilt
+            ));
+        }
+        if self.canal_bend.abs() > 180.0 {
+            return Err(format!(
+                "canal_bend must be within [-180, 180] degrees, got {}",
+                self.canal_bend
+            ));
+        }
+        pos("spine_radius", self.spine_radius)?;
+        if self.spine_bend_degrees.abs() > 180.0 {
+            return Err(format!(
+                "spine_bend_degrees must be within [-180, 180], got {}",
+                self.spine_bend_degrees
+            ));
+        }
+        pos("spine_bend_distance", self.spine_bend_distance)?;
+        pos("spine_z_scale", self.spine_z_scale)?;
+        if !(self.spine_taper_x >= 0.0 && self.spine_taper_x.is_finite()) {
+            return Err(format!(
+                "spine_taper_x must be >= 0, got {}",
+                self.spine_taper_x
+            ));
+        }
+        if !(self.spine_taper_z >= 0.0 && self.spine_taper_z.is_finite()) {
+            return Err(format!(
+                "spine_taper_z must be >= 0, got {}",
+                self.spine_taper_z
+            ));
+        }
+        pos("r_a", self.r_a)?;
+        if self.spine_angles.len() != self.w_count || self.spine_sizes.len() != self.w_count {
+            return Err(format!(
+                "spine_angles and spine_sizes need one list per whorl (w_count = {}), got {} and {}",
+                self.w_count,
+                self.spine_angles.len(),
+                self.spine_sizes.len()
+            ));
+        }
+        for (w, (a, s)) in self.spine_angles.iter().zip(&self.spine_sizes).enumerate() {
+            if a.len() != s.len() {
+                return Err(format!(
+                    "whorl {w}: spine_angles has {} spines but spine_sizes has {}",
+                    a.len(),
+                    s.len()
+                ));
+            }
+            for &x in a {
+                fin(&format!("spine_angles[{w}]"), x)?;
+            }
+            for &x in s {
+                pos(&format!("spine_sizes[{w}]"), x)?;
+            }
+        }
+        pos("ridge_ring_radius", self.ridge_ring_radius)?;
+        pos("ridge_radius", self.ridge_radius)?;
+        if !(1.0..=64.0).contains(&self.blend_n) {
+            return Err(format!(
+                "blend_n must be within [1, 64], got {}",
+                self.blend_n
+            ));
+        }
+        pos("bump_radius", self.bump_radius)?;
+        for (i, s) in self.bump_scale.iter().enumerate() {
+            pos(&format!("bump_scale[{i}]"), *s)?;
+        }
+        pos("bump_r_a", self.bump_r_a)?;
+        if !(0.0..=0.3).contains(&self.bump_jitter) {
+            return Err(format!(
+                "bump_jitter must be within [0, 0.3], got {}",
+                self.bump_jitter
+            ));
+        }
+        if !(0.0..=4.0).contains(&self.bump_polar_boost) {
+            return Err(format!(
+                "bump_polar_boost must be within [0, 4], got {}",
+                self.bump_polar_boost
+            ));
+        }
+        if self.bump_sets > 64 {
+            return Err(format!(
+                "bump_sets must be at most 64, got {}",
+                self.bump_sets
+            ));
+        }
+        if self.axial_counts.is_empty() || self.axial_counts.iter().any(|&c| c > 64) {
+            return Err(format!(
+                "axial_counts needs at least one entry, each at most 64, got {:?}",
+                self.axial_counts
+            ));
+        }
+        frac("axial_span[0]", self.axial_span[0])?;
+        frac("axial_span[1]", self.axial_span[1])?;
+        pos("axial_sizes[0]", self.axial_sizes[0])?;
+        pos("axial_sizes[1]", self.axial_sizes[1])?;
+        pos("axial_radius", self.axial_radius)?;
+        pos("axial_z_scale", self.axial_z_scale)?;
+        fin("axial_tilt", self.axial_tilt)?;
+        let [b0, b1] = self.axial_bend_range;
+        if !(b0 >= 0.0 && b0 <= b1 && b1 <= 90.0) {
+            return Err(format!(
+                "axial_bend_range must be [lo, hi] with 0 <= lo <= hi <= 90, got {:?}",
+                [b0, b1]
+            ));
+        }
+        let [c0, c1] = self.axial_bend_count;
+        if !(c0 <= c1 && c1 <= 8) {
+            return Err(format!(
+                "axial_bend_count must be [lo, hi] with lo <= hi <= 8, got {:?}",
+                [c0, c1]
+            ));
+        }
+        if !(1..=64).contains(&self.aperture_count) {
+            return Err(format!(
+                "aperture_count must be within [1, 64], got {}",
+                self.aperture_count
+            ));
+        }
+        pos("aperture_shrink", self.aperture_shrink)?;
+        pos("aperture_canal_shrink", self.aperture_canal_shrink)?;
+        pos("aperture_canal_length", self.aperture_canal_length)?;
+        frac("aperture_cone_reach", self.aperture_cone_reach)?;
+        if !(self.aperture_cone_radius >= 0.0 && self.aperture_cone_radius.is_finite()) {
+            return Err(format!(
+                "aperture_cone_radius must be >= 0, got {}",
+                self.aperture_cone_radius
+            ));
+        }
+        pos("aperture_cone_round", self.aperture_cone_round)?;
+        if self.inside_wall_count > 64 {
+            return Err(format!(
+                "inside_wall_count must be at most 64, got {}",
+                self.inside_wall_count
+            ));
+        }
+        frac("inside_wall_reach", self.inside_wall_reach)?;
+        for (i, s) in self.inside_wall_size.iter().enumerate() {
+            pos(&format!("inside_wall_size[{i}]"), *s)?;
+        }
+        Ok(())
+    }
+
+    /// The helico-spiral of these parameters.
+    pub fn spiral(&self) -> super::spiral::HelicoSpiral {
+        super::spiral::HelicoSpiral {
+            beta: self.beta,
+            rho: self.rho,
+            r0: self.r0,
+        }
+    }
+
+    /// θ_g = θ_varix / g_count (eq 10.7).
+    pub fn theta_g(&self) -> f64 {
+        self.theta_varix / self.g_count as f64
+    }
+
+    /// s_count of whorl `w` (0-based): the length of its spine tables.
+    pub fn s_count(&self, w: usize) -> usize {
+        self.spine_angles.get(w).map_or(0, Vec::len)
+    }
+
+    /// The number of whorl sections, w_count · v_count (21).
+    pub fn section_count(&self) -> usize {
+        self.w_count * self.v_count
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_round_trip() {
+        let p = MurexParams::default();
+        p.validate().unwrap();
+        let back = MurexParams::from_ron_str(&p.to_ron_string()).unwrap();
+        assert_eq!(back, p);
+        assert_eq!(PARAM_NAMES.len(), 51);
+    }
+
+    #[test]
+    fn partial_ron_keeps_defaults() {
+        let p = MurexParams::from_ron_str("(canal_length: 4.0, axial_counts: [5])").unwrap();
+        assert_eq!(p.canal_length, 4.0);
+        assert_eq!(p.axial_counts, vec![5]);
+        assert_eq!(p.rho, 1.3);
+    }
+}

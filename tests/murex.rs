@@ -1,0 +1,544 @@
+//! Tests of the *Murex cabritii* model (issue 8, geometry), with expected values from the
+//! chapter's numbers or computed by hand here, never from the code under test:
+//! * the helico-spiral: D/R = 0.341 (eq 10.4), H/R = cot 22.5° = 1 + √2, varices at
+//!   multiples of 116°;
+//! * the built tree holds 21 sections in one controlled blend, 21 varix ridges, and the
+//!   expected primitive counts per part;
+//! * controlled blending (eq 10.8): between two non-neighbouring whorls the field is the
+//!   union of the neighbour-pair sums of a hand-built tree of the same point primitives,
+//!   evaluated with the Wyvill formula written here, not the sum of all;
+//! * the bump jitter (eq 10.16) is reproducible for a seed and differs for another, with the
+//!   mean and spread the chapter gives;
+//! * `MurexParams` RON loading and `key=value` overrides, and their errors;
+//! * the assembled model samples (res 48) with the spire up and an open aperture;
+//! * every equation 10.1–10.23 is named in a doc comment of the murex module.
+
+use glam::{DQuat, DVec3, Vec3A};
+use whorl::blobtree::{Model, Node, Skeleton};
+use whorl::models::murex::{
+    self, AxialBend, BumpStage, MurexParams, axial_spine, body_from_sections, bump_section,
+    canal_frame, clip_to_reach, generating_surface, jittered_bump_scale, part, varix_angle,
+    whorl_section,
+};
+use whorl::sample::{SampleOptions, sample};
+
+fn field(m: &Model, p: DVec3) -> f64 {
+    m.field(Vec3A::from(p.as_vec3())) as f64
+}
+
+/// The Wyvill field of a point primitive of visible radius r at distance d, by hand:
+/// R = r / √(1 − 2^(−1/3)), f = (1 − d²/R²)³ inside R.
+fn wyvill_point(d: f64, r: f64) -> f64 {
+    let big_r = r / (1.0 - 2f64.powf(-1.0 / 3.0)).sqrt();
+    let q = (d / big_r).powi(2);
+    if q >= 1.0 { 0.0 } else { (1.0 - q).powi(3) }
+}
+
+#[test]
+fn spiral_matches_the_chapter_numbers() {
+    let s = murex::HelicoSpiral::MUREX;
+    for theta in [0.0, 116.0, 500.0, 1392.0, 2436.0] {
+        let r = s.radius(theta);
+        assert!((r - 0.2 * 1.3f64.powf(theta / 360.0)).abs() < 1e-12);
+        assert!((s.size(theta) / r - 0.341).abs() < 0.001, "D/R at {theta}");
+        assert!(
+            (s.height(theta) / r - (1.0 + 2f64.sqrt())).abs() < 1e-9,
+            "H/R at {theta}"
+        );
+    }
+    // MATH.md §8 table, n = 7 (θ = 2520°): R 1.2550, H 3.0298, D 0.4278.
+    assert!((s.radius(2520.0) - 1.2550).abs() < 1e-4);
+    assert!((s.height(2520.0) - 3.0298).abs() < 1e-4);
+    assert!((s.size(2520.0) - 0.4278).abs() < 1e-4);
+}
+
+#[test]
+fn placement_puts_a_unit_point_on_the_spiral_with_radius_d() {
+    // P(point r = 1, θ) is a point of visible radius D(θ) at (R cos θ, H, −R sin θ).
+    let p = MurexParams::default();
+    let s = p.spiral();
+    let theta = 1000.0;
+    let m = Model::compile(&s.place(Node::point([0.0; 3], 1.0), theta)).unwrap();
+    let t = theta.to_radians();
+    let c = DVec3::new(
+        s.radius(theta) * t.cos(),
+        s.height(theta),
+        -s.radius(theta) * t.sin(),
+    );
+    let d = s.size(theta);
+    for dir in [DVec3::X, DVec3::Y, DVec3::new(0.3, -0.5, 0.8).normalize()] {
+        assert!((field(&m, c + dir * d) - 0.5).abs() < 1e-4);
+    }
+    assert!((field(&m, c) - 1.0).abs() < 1e-6);
+}
+
+#[test]
+fn varices_sit_at_multiples_of_116_degrees() {
+    let p = MurexParams::default();
+    let mut k = 0;
+    for w in 0..7 {
+        for v in 1..=3 {
+            k += 1;
+            assert!((varix_angle(&p, w, v) - 116.0 * k as f64).abs() < 1e-9);
+            // The section ends where its varix is: instance 5 at (3w + v − 1)·116 + 5·23.2.
+            assert!((murex::section_angle(&p, w, v, 5) - varix_angle(&p, w, v)).abs() < 1e-9);
+        }
+    }
+    assert_eq!(k, 21);
+    assert!((murex::end_angle(&p) - 21.0 * 116.0).abs() < 1e-9);
+}
+
+/// Counts primitives of a tree by (skeleton kind, part).
+fn count_prims(n: &Node, pred: &dyn Fn(&Skeleton, i32) -> bool) -> usize {
+    match n {
+        Node::Primitive { skeleton, part, .. } => pred(skeleton, *part) as usize,
+        _ => n.children().iter().map(|c| count_prims(c, pred)).sum(),
+    }
+}
+
+/// The first controlled-blend node of a tree.
+fn find_controlled(n: &Node) -> Option<&whorl::blobtree::Controlled> {
+    if let Node::Controlled(c) = n {
+        return Some(c);
+    }
+    n.children().iter().find_map(find_controlled)
+}
+
+#[test]
+fn the_tree_has_21_sections_and_21_varices() {
+    let p = MurexParams::default();
+    let tree = murex::murex(&p, 1);
+    let c = find_controlled(&tree).expect("a controlled blend");
+    assert_eq!(c.children().len(), 21, "21 whorl sections");
+    assert_eq!(c.groups().len(), 20);
+    for (k, g) in c.groups().iter().enumerate() {
+        assert_eq!(g, &vec![k, k + 1], "neighbour pairs only (eq 10.8)");
+    }
+    let rings = count_prims(&tree, &|s, part| {
+        matches!(s, Skeleton::Circle { .. }) && part == part::VARIX
+    });
+    assert_eq!(rings, 21, "one ridge per varix");
+    // Spines: Σ_w s_count(w) per varix, three varices per whorl.
+    let spines: usize = (0..7).map(|w| 3 * p.spine_angles[w].len()).sum();
+    let spine_prims = count_prims(&tree, &|s, part| {
+        matches!(s, Skeleton::Segment { .. }) && part == part::VARIX
+    });
+    assert_eq!(spine_prims, spines);
+    // Body points: 21 sections × 5 instances in the body, plus the sections the aperture
+    // protects (3 × 5) in eq 10.19.
+    let body_points = count_prims(&tree, &|s, part| {
+        matches!(s, Skeleton::Point { .. }) && part == part::BODY
+    });
+    assert_eq!(body_points, 105 + 15);
+    // Bumps: ⌊s/2⌋ per set, 5 sets per section, 3 sections per whorl.
+    let bumps: usize = (0..7).map(|w| 15 * (p.spine_angles[w].len() / 2)).sum();
+    assert_eq!(count_prims(&tree, &|_, part| part == part::BUMP), bumps);
+    let n = tree.primitive_count();
+    assert!(n < 3000, "{n} primitives");
+    let m = Model::compile(&tree).unwrap();
+    assert_eq!(m.primitive_count(), n);
+}
+
+#[test]
+fn controlled_blending_unions_non_neighbouring_whorls() {
+    // Point-only sections (figure 10.5): the model of eq 10.8 against a hand-built tree.
+    let p = MurexParams::default();
+    let s = p.spiral();
+    let g = Node::point([0.0; 3], 1.0);
+    let sections: Vec<Node> = (0..4)
+        .flat_map(|w| (1..=3).map(move |v| (w, v)))
+        .map(|(w, v)| whorl_section(&p, &g, w, v))
+        .collect();
+    let controlled = Model::compile(&body_from_sections(sections.clone())).unwrap();
+    let all = Model::compile(&Node::blend(sections)).unwrap();
+    // By hand: section k's points at the spiral points θ = 116k + 23.2i (i = 1..5), radius D(θ).
+    let centres: Vec<Vec<(DVec3, f64)>> = (0..12)
+        .map(|k| {
+            (1..=5)
+                .map(|i| {
+                    let th = 116.0 * k as f64 + 23.2 * i as f64;
+                    let t = th.to_radians();
+                    let c = DVec3::new(
+                        s.radius(th) * t.cos(),
+                        s.height(th),
+                        -s.radius(th) * t.sin(),
+                    );
+                    (c, s.size(th))
+                })
+                .collect()
+        })
+        .collect();
+    let sec = |k: usize, q: DVec3| {
+        centres[k]
+            .iter()
+            .map(|&(c, r)| wyvill_point((q - c).length(), r))
+            .sum::<f64>()
+    };
+    let union_of_pairs = |q: DVec3| {
+        (0..11)
+            .map(|k| sec(k, q) + sec(k + 1, q))
+            .fold(0.0, f64::max)
+    };
+    let sum_all = |q: DVec3| (0..12).map(|k| sec(k, q)).sum::<f64>();
+    // A point between whorls: where the tube of section 4 (instance 3) touches the next
+    // whorl one turn later (θ + 360° lies in section 7, not a neighbour of section 4).
+    let th = 116.0 * 4.0 + 23.2 * 3.0;
+    let a = DVec3::new(s.radius(th), s.height(th), 0.0);
+    let b = DVec3::new(s.radius(th + 360.0), s.height(th + 360.0), 0.0);
+    let rot = DQuat::from_rotation_y(th.to_radians());
+    let mut checked = 0;
+    for f in [0.4, 0.45, 0.5] {
+        let q = rot * (a + (b - a) * f);
+        let fc = field(&controlled, q);
+        let expect = union_of_pairs(q);
+        assert!(
+            (fc - expect).abs() < 1e-4,
+            "controlled {fc} vs union of pair sums {expect}"
+        );
+        let fa = field(&all, q);
+        assert!((fa - sum_all(q)).abs() < 1e-4);
+        // Non-neighbours really overlap here: the sum of all is clearly larger.
+        assert!(fa > fc + 0.1, "sum of all {fa} vs controlled {fc}");
+        checked += 1;
+    }
+    assert_eq!(checked, 3);
+    // Along the spiral, neighbours blend: at a section boundary the field is the pair sum.
+    let th: f64 = 116.0 * 5.0;
+    let t = th.to_radians();
+    let q = DVec3::new(
+        s.radius(th) * t.cos(),
+        s.height(th),
+        -s.radius(th) * t.sin(),
+    );
+    assert!((field(&controlled, q) - union_of_pairs(q)).abs() < 1e-4);
+}
+
+#[test]
+fn bump_jitter_is_seeded() {
+    let p = MurexParams::default();
+    let a = bump_section(&p, 7, 5, 2).unwrap();
+    assert_eq!(
+        a,
+        bump_section(&p, 7, 5, 2).unwrap(),
+        "same seed, same tree"
+    );
+    assert_ne!(
+        a,
+        bump_section(&p, 8, 5, 2).unwrap(),
+        "another seed, other sizes"
+    );
+    let whole1 = murex::murex(&p, 3);
+    assert_eq!(whole1, murex::murex(&p, 3));
+    assert_ne!(whole1, murex::murex(&p, 4));
+    // Eq 10.16: normal(s, s/10) per axis (α = 0: no polar relief).
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(11);
+    let n = 4000;
+    let mut sum = [0.0; 3];
+    let mut sq = [0.0; 3];
+    for _ in 0..n {
+        let s = jittered_bump_scale(&p, &mut rng, 0.0);
+        for a in 0..3 {
+            sum[a] += s[a];
+            sq[a] += s[a] * s[a];
+        }
+    }
+    for (a, mu) in [1.4, 1.0, 1.5].into_iter().enumerate() {
+        let mean = sum[a] / n as f64;
+        let sd = (sq[a] / n as f64 - mean * mean).sqrt();
+        assert!((mean / mu - 1.0).abs() < 0.01, "mean {mean} vs {mu}");
+        assert!(
+            (sd / (mu / 10.0) - 1.0).abs() < 0.08,
+            "sd {sd} vs {}",
+            mu / 10.0
+        );
+    }
+    // The staged variants exist for figure 10.8.
+    assert!(murex::bump_section_staged(&p, 1, 6, 3, BumpStage::Plain).is_some());
+}
+
+#[test]
+fn params_overrides_and_errors() {
+    let mut p = MurexParams::default();
+    p.set("canal_length", "4.5").unwrap();
+    assert_eq!(p.canal_length, 4.5);
+    p.set_assignment("w_count=7").unwrap();
+    p.set("bump_scale", "[1.2, 1.0, 1.6]").unwrap();
+    assert_eq!(p.bump_scale, [1.2, 1.0, 1.6]);
+    p.set("bump_scale", "(1.4, 1.0, 1.5)").unwrap();
+    p.set("axial_counts", "[5, 6, 5]").unwrap();
+    assert_eq!(p.axial_counts, vec![5, 6, 5]);
+    p.set("axial_clip", "false").unwrap();
+    let before = p.clone();
+    let e = p.set("spine_lenght", "3").unwrap_err();
+    assert!(
+        e.contains("unknown murex parameter 'spine_lenght'") && e.contains("spine_sizes"),
+        "{e}"
+    );
+    let e = p.set("rho", "abc").unwrap_err();
+    assert!(e.contains("bad value") && e.contains("rho"), "{e}");
+    let e = p.set("rho", "0.9").unwrap_err();
+    assert!(e.contains("rho must be > 1"), "{e}");
+    let e = p.set("w_count", "5").unwrap_err();
+    assert!(e.contains("one list per whorl"), "{e}");
+    let e = p.set("spine_sizes", "[[1.0]]").unwrap_err();
+    assert!(e.contains("one list per whorl"), "{e}");
+    let e = p.set_assignment("canal_length").unwrap_err();
+    assert!(e.contains("key=value"), "{e}");
+    assert_eq!(p, before, "a refused value changes nothing");
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.ron");
+    std::fs::write(&path, "(canal_length: 3.5, axial_counts: [6, 6, 6])").unwrap();
+    let q = MurexParams::from_ron_file(&path).unwrap();
+    assert_eq!(q.canal_length, 3.5);
+    assert_eq!(q.rho, 1.3);
+    std::fs::write(&path, "(canal_length: 3.5, nonsense: 1)").unwrap();
+    let e = MurexParams::from_ron_file(&path).unwrap_err();
+    assert!(e.contains("m.ron") && e.contains("nonsense"), "{e}");
+    std::fs::write(&path, MurexParams::default().to_ron_string()).unwrap();
+    assert_eq!(
+        MurexParams::from_ron_file(&path).unwrap(),
+        MurexParams::default()
+    );
+    assert!(MurexParams::from_ron_file(dir.path().join("missing.ron")).is_err());
+    for name in murex::PARAM_NAMES {
+        let mut d = MurexParams::default();
+        let text = d.to_ron_string();
+        assert!(text.contains(&format!("{name}:")), "{name} is a field");
+        // Setting a field to its own value works for every key.
+        let v: ron::Value = ron::from_str(&text).unwrap();
+        let ron::Value::Map(m) = v else {
+            panic!("a struct")
+        };
+        let own = m
+            .iter()
+            .find(|(k, _)| matches!(k, ron::Value::String(s) if s == name))
+            .map(|(_, v)| ron::to_string(v).unwrap())
+            .unwrap();
+        d.set(name, &own)
+            .unwrap_or_else(|e| panic!("{name} = {own}: {e}"));
+    }
+}
+
+#[test]
+fn canal_frame_follows_the_compiled_canal() {
+    let p = MurexParams::default();
+    let m = Model::compile(&murex::canal_line(&p, 1.0, 1.0)).unwrap();
+    for k in 0..=10 {
+        let s = p.canal_length * k as f64 / 10.0;
+        let f = canal_frame(&p, s);
+        // On the centreline: the field of a line is 1; at the visible radius it is 0.5.
+        assert!(field(&m, f.center) > 0.99, "centre at s = {s}");
+        let edge = field(&m, f.center + f.normal * f.radius);
+        assert!((edge - 0.5).abs() < 0.05, "edge at s = {s}: {edge}");
+        assert!(f.tangent.dot(f.normal).abs() < 1e-12);
+    }
+    // The tip ends near the shell axis (local x = −R/D), heading down along it.
+    let tip = canal_frame(&p, p.canal_length);
+    let axis_x = -1.0 / p.spiral().size_ratio();
+    assert!((tip.center.x - axis_x).abs() < 0.4, "{:?}", tip.center);
+    assert!(tip.tangent.y > 0.95);
+}
+
+#[test]
+fn clipping_a_bent_spine_keeps_its_field() {
+    let p = MurexParams::default();
+    let bends = [
+        AxialBend {
+            degrees: 9.0,
+            start: 0.3,
+            distance: 1.9,
+        },
+        AxialBend {
+            degrees: -7.0,
+            start: 1.2,
+            distance: 1.0,
+        },
+        AxialBend {
+            degrees: 8.5,
+            start: 0.1,
+            distance: 2.1,
+        },
+    ];
+    let delta = 2.2;
+    let plain = Model::compile(&axial_spine(&p, delta, 40.0, &bends)).unwrap();
+    let clipped = Model::compile(&clip_to_reach(
+        &p,
+        axial_spine(&p, delta, 40.0, &bends),
+        delta,
+        &bends,
+    ))
+    .unwrap();
+    let mut inside = 0;
+    let mut seed = 12345u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..20000 {
+        let q = DVec3::new(
+            -0.6 + 3.6 * next(),
+            -1.0 + 2.0 * next(),
+            -1.0 + 2.0 * next(),
+        );
+        let (a, b) = (field(&plain, q), field(&clipped, q));
+        assert_eq!(a, b, "at {q}");
+        inside += (a > 0.5) as usize;
+    }
+    assert!(inside > 200, "the samples reach the spine ({inside})");
+    // And the clip makes the support smaller than the nested bends' enclosure.
+    let (s, u) = (clipped.support(), plain.support());
+    let vol = |b: whorl::blobtree::Aabb| (b.max - b.min).x * (b.max - b.min).y * (b.max - b.min).z;
+    assert!(vol(s) < 0.6 * vol(u), "{s:?} vs {u:?}");
+}
+
+#[test]
+fn the_shell_samples_upright_with_an_open_aperture() {
+    let p = MurexParams::default();
+    let tree = murex::builtin_murex();
+    assert_eq!(tree, whorl::models::builtin("murex").unwrap());
+    assert!(whorl::models::BUILTINS.iter().any(|b| b.name == "murex"));
+    let m = Model::compile(&tree).unwrap();
+    let b = whorl::sample::surface_box(&m, 0.02).unwrap();
+    // The apex is at the origin, at the top; the canal hangs down; taller than wide.
+    assert!(b.max.y.abs() < 0.6 && b.min.y < -4.0, "{b:?}");
+    let e = b.max - b.min;
+    assert!(e.y > 1.1 * e.x && e.y > 1.1 * e.z, "{e:?}");
+    // The aperture: the last body instance's centre (θ = 2436°) is hollow, the body wall
+    // below it a quarter turn earlier is solid.
+    let s = p.spiral();
+    let up = |th: f64, local: DVec3| {
+        let t = th.to_radians();
+        let c = DQuat::from_rotation_y(t)
+            * (DVec3::new(s.radius(th), s.height(th), 0.0) + local * s.size(th));
+        // upright: 180° about x, then about y by θ_end mod 360.
+        let flip = DQuat::from_rotation_x(std::f64::consts::PI);
+        DQuat::from_rotation_y(murex::end_angle(&p).rem_euclid(360.0).to_radians()) * (flip * c)
+    };
+    assert!(
+        field(&m, up(2436.0, DVec3::ZERO)) < 0.5,
+        "the aperture is open"
+    );
+    assert!(
+        field(&m, up(2436.0 - 116.0 * 1.5, DVec3::ZERO)) > 0.5,
+        "deeper in, solid"
+    );
+    assert!(
+        field(
+            &m,
+            up(2436.0 - 116.0 * 1.5, DVec3::new(1.0, 0.0, 0.0) * 0.9)
+        ) > 0.5
+    );
+    // The aperture faces +z (toward a default camera): the opening's outward direction.
+    let mouth = up(2436.0, DVec3::ZERO);
+    let ahead = up(2436.0, DVec3::new(0.0, 0.0, -1.0));
+    assert!(
+        (ahead - mouth).normalize().z > 0.9,
+        "{:?}",
+        (ahead - mouth).normalize()
+    );
+    // Sampling at a low resolution finds the surface; pruning keeps a small share of the
+    // primitives per evaluation, and the work follows the surface.
+    let opts = SampleOptions::for_resolution(&m, 48, 3.0).unwrap();
+    let smp = sample(&m, &opts).unwrap();
+    let c = smp.counters.clone();
+    let ppe = c.primitives_per_evaluation();
+    assert!(
+        ppe < 0.25 * m.primitive_count() as f64,
+        "{ppe} primitives per evaluation"
+    );
+    let ls = whorl::level_set::narrow_band(smp, &Default::default());
+    let active = ls.surface.active_voxel_count();
+    assert!(active > 5000, "{active}");
+    assert!(
+        c.field_evaluations < 10 * active,
+        "{} evaluations",
+        c.field_evaluations
+    );
+}
+
+#[test]
+fn figure_set_ups_compile() {
+    let figs = murex::figure_models();
+    let names: Vec<&str> = figs.iter().map(|(n, _)| n.as_str()).collect();
+    for want in [
+        "fig-10.4-radius-1.0",
+        "fig-10.5-uncontrolled",
+        "fig-10.5-controlled",
+        "fig-10.6-generating-surface",
+        "fig-10.6-whorl",
+        "fig-10.7-spines",
+        "fig-10.7-ridge",
+        "fig-10.7-final",
+        "fig-10.8-plain",
+        "fig-10.8-shaped",
+        "fig-10.8-final",
+        "fig-10.9-straight",
+        "fig-10.9-bent",
+        "fig-10.10-generating-surface",
+        "fig-10.10-apwhorl",
+        "fig-10.10-aperture",
+        "fig-10.11-opening",
+        "fig-10.11-inside-wall",
+        "murex",
+    ] {
+        assert!(names.contains(&want), "{want} missing from {names:?}");
+    }
+    let mut sorted = names.clone();
+    sorted.sort();
+    sorted.dedup();
+    assert_eq!(sorted.len(), names.len(), "unique names");
+    for (name, tree) in &figs {
+        let m = Model::compile(tree).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(m.primitive_count() > 0, "{name}");
+    }
+    // Figure 10.5: twelve sections, alternately dark and light.
+    let (_, f) = figs
+        .iter()
+        .find(|(n, _)| n == "fig-10.5-controlled")
+        .unwrap();
+    assert_eq!(find_controlled(f).unwrap().children().len(), 12);
+}
+
+#[test]
+fn generating_surface_is_a_point_plus_the_canal() {
+    let p = MurexParams::default();
+    let g = generating_surface(&p);
+    let Node::Blend { children } = &g else {
+        panic!("eq 10.9 is a blend")
+    };
+    assert_eq!(children.len(), 2);
+    let m = Model::compile(&g).unwrap();
+    // The point has visible radius 1 on its outer side (the canal is on the other side).
+    assert!((field(&m, DVec3::new(1.0, 0.0, 0.0)) - 0.5).abs() < 0.02);
+    assert!((field(&m, DVec3::new(0.0, 0.0, 1.0)) - 0.5).abs() < 0.02);
+}
+
+#[test]
+fn every_equation_is_named_in_a_doc_comment() {
+    let src = [
+        include_str!("../src/models/murex/mod.rs"),
+        include_str!("../src/models/murex/spiral.rs"),
+        include_str!("../src/models/murex/body.rs"),
+        include_str!("../src/models/murex/varix.rs"),
+        include_str!("../src/models/murex/bumps.rs"),
+        include_str!("../src/models/murex/canal.rs"),
+        include_str!("../src/models/murex/aperture.rs"),
+    ];
+    let docs: String = src
+        .iter()
+        .flat_map(|s| s.lines())
+        .filter(|l| l.trim_start().starts_with("///") || l.trim_start().starts_with("//!"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    for n in 1..=23 {
+        let tag = format!("eq 10.{n}");
+        let found = docs
+            .match_indices(&tag)
+            .any(|(i, _)| !docs[i + tag.len()..].starts_with(|c: char| c.is_ascii_digit()))
+            || (n <= 4 && docs.contains("eq 10.1–10.4"));
+        assert!(found, "{tag} is not named in a doc comment");
+    }
+}
