@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 use crate::blobtree::Node;
 use crate::blobtree::scene::Scene;
 
+mod batch;
 mod build;
 mod contact;
 mod csg;
@@ -50,6 +51,8 @@ pub enum Command {
     Contact(contact::Args),
     /// Mesh the iso-surface of a .vdb level set (.ply, .obj or .glb).
     Mesh(mesh::Args),
+    /// Run the jobs of a TOML batch file (builds, meshes, previews, thickness), with resume.
+    Batch(batch::Args),
 }
 
 /// Runs the parsed command line.
@@ -64,6 +67,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Csg(a) => csg::run(a),
         Command::Contact(a) => contact::run(a),
         Command::Mesh(a) => mesh::run(a),
+        Command::Batch(a) => batch::run(a),
     }
 }
 
