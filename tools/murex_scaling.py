@@ -1,0 +1,132 @@
+#!/usr/bin/env python3
+"""Resolution scaling of a model's build: time per stage and peak memory, as a table and a
+log-log plot.
+
+Runs `whorl build MODEL --res N -o OUT.vdb --report R.json` for each N (and `--mesh` with
+--mesh), one process per resolution so that each peak memory is its own, and reads the stage
+timings and `peak_rss_bytes` from the reports.
+
+Usage:
+  tools/murex_scaling.py [--model murex] [--res 256,512,1024,2048] [--mesh] [--threads N]
+                         [--whorl target/release/whorl] [--md docs/murex-scaling.md]
+                         [--png docs/murex-scaling.png] [--keep DIR]
+
+Prints the table (Markdown) with the time ratio per doubling of the resolution; writes it
+to --md and the plot to --png (the plot needs matplotlib).
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+STAGES = ["bounds", "sample", "level_set", "write", "mesh"]
+
+
+def run(args, res, work):
+    vdb = os.path.join(work, f"{args.model}-{res}.vdb")
+    rep = os.path.join(work, f"{args.model}-{res}.json")
+    cmd = [args.whorl, "build", args.model, "--res", str(res), "-o", vdb, "--report", rep]
+    if args.mesh:
+        cmd += ["--mesh", os.path.join(work, f"{args.model}-{res}.ply")]
+    if args.threads:
+        cmd += ["--threads", str(args.threads)]
+    print("+", " ".join(cmd), file=sys.stderr, flush=True)
+    subprocess.run(cmd, check=True)
+    with open(rep) as f:
+        r = json.load(f)
+    row = {"res": res, "active_voxels": r["active_voxels"], "leaves": r["leaf_count"]}
+    t = r["timings"]
+    for s in STAGES:
+        if t.get(s) is not None:
+            row[s] = t[s]
+    row["total"] = t["total"]
+    row["peak_mb"] = (r.get("peak_rss_bytes") or 0) / 2**20
+    row["file_mb"] = os.path.getsize(vdb) / 2**20
+    if not args.keep:
+        for p in os.listdir(work):
+            if p.startswith(f"{args.model}-{res}."):
+                os.remove(os.path.join(work, p))
+    return row
+
+
+def table(rows):
+    stages = [s for s in STAGES if any(s in r for r in rows)]
+    head = ["res", "active voxels"] + [f"{s} (s)" for s in stages] + [
+        "total (s)", "× per doubling", "peak RSS (MB)", ".vdb (MB)"]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    prev = None
+    for r in rows:
+        ratio = f"{r['total'] / prev['total']:.2f}" if prev else "—"
+        cells = [str(r["res"]), f"{r['active_voxels']:,}"]
+        cells += [f"{r[s]:.2f}" if s in r else "—" for s in stages]
+        cells += [f"{r['total']:.2f}", ratio, f"{r['peak_mb']:.0f}", f"{r['file_mb']:.1f}"]
+        out.append("| " + " | ".join(cells) + " |")
+        prev = r
+    return "\n".join(out)
+
+
+def plot(rows, path, model):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    res = [r["res"] for r in rows]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.6), dpi=100)
+    for s in STAGES + ["total"]:
+        ys = [r.get(s) for r in rows]
+        if all(y is not None and y > 0 for y in ys):
+            a.loglog(res, ys, "o-", label=s, base=2)
+    ref = [rows[0]["total"] * (x / res[0]) ** 2 for x in res]
+    a.loglog(res, ref, "k:", label="∝ res² (surface)", base=2)
+    a.set_xlabel("resolution (voxels along the longest side)")
+    a.set_ylabel("seconds")
+    a.set_title(f"{model}: time per stage")
+    a.legend(fontsize=7)
+    b.loglog(res, [r["peak_mb"] for r in rows], "o-", label="peak RSS", base=2)
+    b.loglog(res, [r["file_mb"] for r in rows], "s-", label=".vdb size", base=2)
+    b.set_xlabel("resolution")
+    b.set_ylabel("MB")
+    b.set_title(f"{model}: memory and file size")
+    b.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", default="murex")
+    ap.add_argument("--res", default="256,512,1024,2048")
+    ap.add_argument("--mesh", action="store_true")
+    ap.add_argument("--threads", type=int)
+    ap.add_argument("--whorl", default=os.path.join(ROOT, "target", "release", "whorl"))
+    ap.add_argument("--md")
+    ap.add_argument("--png")
+    ap.add_argument("--keep", metavar="DIR")
+    args = ap.parse_args()
+    try:
+        resolutions = [int(x) for x in args.res.split(",")]
+    except ValueError:
+        sys.exit(f"--res: expected comma-separated integers, got {args.res!r}")
+    if not os.access(args.whorl, os.X_OK):
+        sys.exit(f"{args.whorl}: not an executable (cargo build --release first, or --whorl)")
+    work = args.keep or tempfile.mkdtemp(prefix="whorl-scaling-")
+    os.makedirs(work, exist_ok=True)
+    rows = [run(args, r, work) for r in resolutions]
+    text = table(rows)
+    print(text)
+    if args.md:
+        with open(args.md, "w") as f:
+            f.write(f"Resolution scaling of `whorl build {args.model}` "
+                    f"(`tools/murex_scaling.py --res {args.res}`{' --mesh' if args.mesh else ''}).\n\n")
+            f.write(text + "\n")
+    if args.png:
+        plot(rows, args.png, args.model)
+
+
+if __name__ == "__main__":
+    main()
