@@ -88,8 +88,13 @@ struct Timings {
     bounds: f64,
     sample: f64,
     level_set: f64,
+    /// Writing the .vdb file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    write: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     mesh: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    preview: Option<f64>,
     total: f64,
 }
 
@@ -132,7 +137,9 @@ fn build(a: &Args) -> Result<()> {
         );
     }
     let mut outputs: Vec<String> = Vec::new();
+    let mut t_write = None;
     if let Some(path) = &a.output {
+        let t = Instant::now();
         super::ensure_parent(path)?;
         let opts = crate::io::vdb::WriteOptions {
             half: a.half,
@@ -140,6 +147,7 @@ fn build(a: &Args) -> Result<()> {
         };
         crate::io::vdb::write_level_set(path, &ls, a.fog, &opts)
             .with_context(|| format!("cannot write {}", path.display()))?;
+        t_write = Some(t.elapsed().as_secs_f64());
         outputs.push(path.display().to_string());
     }
     let mut t_mesh = None;
@@ -151,9 +159,12 @@ fn build(a: &Args) -> Result<()> {
         t_mesh = Some(t.elapsed().as_secs_f64());
         outputs.push(path.display().to_string());
     }
+    let mut t_preview = None;
     if let Some(path) = &a.preview {
+        let t = Instant::now();
         let img = crate::render::render(&ls, &crate::render::RenderOptions::default())?;
         super::render::write(&img, path, None)?;
+        t_preview = Some(t.elapsed().as_secs_f64());
         outputs.push(path.display().to_string());
     }
     let mem = ls.surface.mem_bytes();
@@ -194,7 +205,9 @@ fn build(a: &Args) -> Result<()> {
                 bounds: t_bounds,
                 sample: t_sample,
                 level_set: t_ls,
+                write: t_write,
                 mesh: t_mesh,
+                preview: t_preview,
                 total: t0.elapsed().as_secs_f64(),
             },
             peak_rss_bytes: super::peak_rss_bytes(),

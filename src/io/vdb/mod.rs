@@ -19,7 +19,8 @@
 //!   types are kept as bytes).
 //!
 //! # Guarantees
-//! - [`write`] streams: besides the output buffer it holds only one node's values at a time.
+//! - [`write`] streams: besides the output buffer it holds the encodings of at most 1024
+//!   leaves at a time (encoded in parallel, written in file order).
 //!   It writes through a temporary name and renames ([`crate::io::write_atomic`]), and the
 //!   same grids always give the same bytes (the file's UUID is a hash of its content).
 //! - [`read_bytes`] never panics on malformed input: every count and size is checked against

@@ -394,6 +394,10 @@ fn write_topology<W: Write, T: VdbValue>(
     Ok(())
 }
 
+/// Leaves encoded at once: the encodings of a chunk are made in parallel and written in
+/// order (the bytes do not depend on the thread count); a chunk holds about 2 MB.
+const LEAF_CHUNK: usize = 1024;
+
 /// Every leaf, in the topology's order: its value mask again, then its values.
 fn write_buffers<W: Write, T: VdbValue>(
     o: &mut W,
@@ -402,14 +406,38 @@ fn write_buffers<W: Write, T: VdbValue>(
     half: bool,
     buf: &mut EncodeBuffers,
 ) -> io::Result<()> {
+    use rayon::prelude::*;
     let bg = grid.background();
+    let mut leaves: Vec<&crate::grid::Leaf<T>> = Vec::with_capacity(grid.leaf_count());
     for n32 in grid.root_children() {
         for (_, n16) in n32.children() {
-            for (_, leaf) in n16.children() {
-                write_mask(o, leaf.value_mask())?;
-                let values: &[T; LEAF_SIZE] = leaf.values();
-                write_values(o, values, leaf.value_mask(), None, bg, flags, half, buf)?;
-            }
+            leaves.extend(n16.children().map(|(_, leaf)| leaf));
+        }
+    }
+    let encode = |w: &mut Vec<u8>, leaf: &crate::grid::Leaf<T>, buf: &mut EncodeBuffers| {
+        write_mask(w, leaf.value_mask())?;
+        let values: &[T; LEAF_SIZE] = leaf.values();
+        write_values(w, values, leaf.value_mask(), None, bg, flags, half, buf)
+    };
+    if rayon::current_num_threads() == 1 || leaves.len() < 64 {
+        let mut w = Vec::new();
+        for leaf in &leaves {
+            w.clear();
+            encode(&mut w, leaf, buf)?;
+            o.write_all(&w)?;
+        }
+        return Ok(());
+    }
+    for chunk in leaves.chunks(LEAF_CHUNK) {
+        let encoded: Vec<Vec<u8>> = chunk
+            .par_iter()
+            .map_init(EncodeBuffers::default, |buf, leaf| {
+                let mut w = Vec::new();
+                encode(&mut w, leaf, buf).map(|()| w)
+            })
+            .collect::<io::Result<_>>()?;
+        for e in &encoded {
+            o.write_all(e)?;
         }
     }
     Ok(())
