@@ -11,14 +11,18 @@
 //!   mean and spread the chapter gives;
 //! * `MurexParams` RON loading and `key=value` overrides, and their errors;
 //! * the assembled model samples (res 48) with the spire up and an open aperture;
-//! * every equation 10.1–10.23 is named in a doc comment of the murex module.
+//! * every equation 10.1–10.23 is named in a doc comment of the murex module;
+//! * the part ids: every primitive has its documented id, and each part shows on the
+//!   sampled surface;
+//! * `whorl build murex --param/--params/--seed` (the seed is the only source of
+//!   randomness: with jitter and bends off, two seeds give the same bytes) and its errors;
+//! * `whorl figures` writes one PNG per figure of the issue, one panel per stage.
 
 use glam::{DQuat, DVec3, Vec3A};
 use whorl::blobtree::{Model, Node, Skeleton};
 use whorl::models::murex::{
-    self, AxialBend, BumpStage, MurexParams, axial_spine, body_from_sections, bump_section,
-    canal_frame, clip_to_reach, generating_surface, jittered_bump_scale, part, varix_angle,
-    whorl_section,
+    self, BumpStage, MurexParams, body_from_sections, bump_section, canal_frame,
+    generating_surface, jittered_bump_scale, part, varix_angle, whorl_section,
 };
 use whorl::sample::{SampleOptions, sample};
 
@@ -267,7 +271,6 @@ fn params_overrides_and_errors() {
     p.set("bump_scale", "(1.4, 1.0, 1.5)").unwrap();
     p.set("axial_counts", "[5, 6, 5]").unwrap();
     assert_eq!(p.axial_counts, vec![5, 6, 5]);
-    p.set("axial_clip", "false").unwrap();
     let before = p.clone();
     let e = p.set("spine_lenght", "3").unwrap_err();
     assert!(
@@ -338,60 +341,6 @@ fn canal_frame_follows_the_compiled_canal() {
     let axis_x = -1.0 / p.spiral().size_ratio();
     assert!((tip.center.x - axis_x).abs() < 0.4, "{:?}", tip.center);
     assert!(tip.tangent.y > 0.95);
-}
-
-#[test]
-fn clipping_a_bent_spine_keeps_its_field() {
-    let p = MurexParams::default();
-    let bends = [
-        AxialBend {
-            degrees: 9.0,
-            start: 0.3,
-            distance: 1.9,
-        },
-        AxialBend {
-            degrees: -7.0,
-            start: 1.2,
-            distance: 1.0,
-        },
-        AxialBend {
-            degrees: 8.5,
-            start: 0.1,
-            distance: 2.1,
-        },
-    ];
-    let delta = 2.2;
-    let plain = Model::compile(&axial_spine(&p, delta, 40.0, &bends)).unwrap();
-    let clipped = Model::compile(&clip_to_reach(
-        &p,
-        axial_spine(&p, delta, 40.0, &bends),
-        delta,
-        &bends,
-    ))
-    .unwrap();
-    let mut inside = 0;
-    let mut seed = 12345u64;
-    let mut next = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
-    for _ in 0..20000 {
-        let q = DVec3::new(
-            -0.6 + 3.6 * next(),
-            -1.0 + 2.0 * next(),
-            -1.0 + 2.0 * next(),
-        );
-        let (a, b) = (field(&plain, q), field(&clipped, q));
-        assert_eq!(a, b, "at {q}");
-        inside += (a > 0.5) as usize;
-    }
-    assert!(inside > 200, "the samples reach the spine ({inside})");
-    // And the clip makes the support smaller than the nested bends' enclosure.
-    let (s, u) = (clipped.support(), plain.support());
-    let vol = |b: whorl::blobtree::Aabb| (b.max - b.min).x * (b.max - b.min).y * (b.max - b.min).z;
-    assert!(vol(s) < 0.6 * vol(u), "{s:?} vs {u:?}");
 }
 
 #[test]
@@ -541,4 +490,181 @@ fn every_equation_is_named_in_a_doc_comment() {
             || (n <= 4 && docs.contains("eq 10.1–10.4"));
         assert!(found, "{tag} is not named in a doc comment");
     }
+}
+
+#[test]
+fn part_ids_tell_the_parts_apart() {
+    // Every primitive carries the documented id of its part: the axial spines (one segment
+    // per spine of each row) are canal spines, the canal lines of B_g are canal.
+    let p = MurexParams::default();
+    let tree = murex::murex(&p, 1);
+    let axial: usize = p.axial_counts.iter().sum();
+    assert_eq!(
+        count_prims(&tree, &|s, id| matches!(s, Skeleton::Segment { .. })
+            && id == part::CANAL_SPINE),
+        axial
+    );
+    let ids = [
+        part::BODY,
+        part::VARIX,
+        part::BUMP,
+        part::CANAL_SPINE,
+        part::INSIDE_WALL,
+        part::CANAL,
+    ];
+    let mut sorted = ids.to_vec();
+    sorted.sort();
+    sorted.dedup();
+    assert_eq!(sorted.len(), 6, "distinct ids");
+    assert_eq!(part::NAMES.len(), 6);
+    assert!(
+        count_prims(&tree, &|_, id| !ids.contains(&id)) == 0,
+        "no other id"
+    );
+    // And each part shows on the sampled surface: the part grid holds every id at voxels
+    // within half a voxel of the zero level.
+    let m = Model::compile(&tree).unwrap();
+    let opts = SampleOptions::for_resolution(&m, 96, 3.0).unwrap();
+    let ls = whorl::level_set::narrow_band(sample(&m, &opts).unwrap(), &Default::default());
+    let h = ls.voxel_size as f32;
+    let mut acc = ls.part.accessor();
+    let mut seen = std::collections::BTreeMap::<i32, usize>::new();
+    for (ijk, phi) in ls.surface.active_voxels() {
+        if phi.abs() < 0.5 * h {
+            *seen.entry(acc.get(ijk)).or_default() += 1;
+        }
+    }
+    for id in ids {
+        assert!(
+            seen.get(&id).copied().unwrap_or(0) > 0,
+            "part {id} on the surface: {seen:?}"
+        );
+    }
+}
+
+fn whorl_cmd() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_whorl"))
+}
+
+/// Runs `whorl ARGS`; (success, stderr).
+fn run(args: &[&str]) -> (bool, String) {
+    let out = whorl_cmd().args(args).output().expect("whorl runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn build_takes_murex_parameters_and_the_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).display().to_string();
+    let build = |extra: &[&str], out: &str| {
+        let mut args = vec!["build", "murex", "--res", "40", "-o"];
+        let o = d(out);
+        args.push(&o);
+        args.extend_from_slice(extra);
+        let (ok, err) = run(&args);
+        assert!(ok, "{err}");
+        std::fs::read(d(out)).unwrap()
+    };
+    // The seed drives the random choices: two seeds differ, one seed repeats exactly.
+    let s1 = build(&["--seed", "1"], "s1.vdb");
+    let s2 = build(&["--seed", "2"], "s2.vdb");
+    assert!(s1 != s2, "another seed, other bumps and bends");
+    assert!(s1 == build(&[], "default.vdb"), "seed 1 is the default");
+    // Without bump jitter and axial spines (whose bends and roll are drawn) nothing is
+    // random: the seed no longer matters. The same values from a parameter file give the
+    // same bytes.
+    let fixed = ["--param", "bump_jitter=0", "--param", "axial_counts=[0]"];
+    let f1 = build(&[&fixed[..], &["--seed", "1"]].concat(), "f1.vdb");
+    let f2 = build(&[&fixed[..], &["--seed", "2"]].concat(), "f2.vdb");
+    assert!(f1 == f2, "no random choice left");
+    assert!(f1 != s1);
+    let ron = d("p.ron");
+    std::fs::write(&ron, "(bump_jitter: 0.0, axial_counts: [0])").unwrap();
+    assert!(f1 == build(&["--params", &ron, "--seed", "7"], "f3.vdb"));
+    // --param after --params overrides it.
+    let g = build(&["--params", &ron, "--param", "bump_jitter=0.1"], "g.vdb");
+    assert!(g != f1);
+
+    // Errors: one line, no panic.
+    for (args, want) in [
+        (
+            vec!["build", "murex", "--param", "spine_lenght=3"],
+            "unknown murex parameter 'spine_lenght'",
+        ),
+        (
+            vec!["build", "murex", "--param", "rho=0.5"],
+            "rho must be > 1",
+        ),
+        (vec!["build", "murex", "--param", "rho"], "key=value"),
+        (
+            vec!["build", "sphere", "--param", "rho=1.2"],
+            "the model 'sphere' has no parameters",
+        ),
+        (
+            vec!["build", "helix-10", "--params", &ron],
+            "the model 'helix-10' has no parameters",
+        ),
+        (
+            vec!["build", "murex", "--params", "/nonexistent/p.ron"],
+            "cannot read murex parameters",
+        ),
+    ] {
+        let (ok, err) = run(&args);
+        assert!(!ok, "{args:?} should fail");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn figures_writes_one_png_per_figure() {
+    // The figures of issue 8 item 9 and their panel counts (the chapter's captions).
+    let want = [
+        ("10.4", 3),
+        ("10.5", 2),
+        ("10.6", 2),
+        ("10.7", 3),
+        ("10.8", 3),
+        ("10.9", 2),
+        ("10.10", 3),
+        ("10.11", 2),
+        ("10.13b", 1),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("figs");
+    let o = out.display().to_string();
+    let (ok, err) = run(&[
+        "figures",
+        "--out",
+        &o,
+        "--panel-width",
+        "40",
+        "--res",
+        "24",
+        "--ao",
+        "0",
+    ]);
+    assert!(ok, "{err}");
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let mut expect: Vec<String> = want.iter().map(|(id, _)| format!("fig-{id}.png")).collect();
+    expect.sort();
+    assert_eq!(names, expect);
+    for (id, panels) in want {
+        let file = std::fs::File::open(out.join(format!("fig-{id}.png"))).unwrap();
+        let reader = png::Decoder::new(std::io::BufReader::new(file))
+            .read_info()
+            .unwrap();
+        let info = reader.info();
+        assert_eq!(info.width, 40 * panels, "figure {id}");
+        assert!(info.height >= 40);
+    }
+    let (ok, err) = run(&["figures", "--out", &o, "--only", "10.99"]);
+    assert!(!ok && err.contains("unknown figure '10.99'"), "{err}");
 }

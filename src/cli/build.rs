@@ -24,9 +24,17 @@ pub struct Args {
     /// Half width of the narrow band, in voxels.
     #[arg(long, default_value_t = DEFAULT_BAND)]
     pub band: f64,
-    /// Seed of the model's random choices (models without any ignore it).
+    /// Seed of the model's random choices (models without any ignore it; `murex` draws its
+    /// bump jitter and axial spine bends from it).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Override one model parameter, KEY=VALUE with a RON value (repeatable; applied after
+    /// --params). Only models with parameters (`murex`) take them.
+    #[arg(long = "param", value_name = "KEY=VALUE")]
+    pub params: Vec<String>,
+    /// A RON file of model parameters (any subset of the fields, e.g. `(w_count: 5)`).
+    #[arg(long = "params", value_name = "FILE.ron")]
+    pub param_file: Option<PathBuf>,
     /// Write a JSON report of counters and timings.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -93,6 +101,51 @@ struct Timings {
     total: f64,
 }
 
+/// The built-in models whose tree depends on parameters (and the seed); [`model_source`]
+/// builds them, everything else goes to [`super::load_model`].
+const PARAMETRIC: &[&str] = &["murex"];
+
+/// The tree of MODEL with its parameters (`--params FILE`, then each `--param KEY=VALUE`) and
+/// seed; a model without parameters given any is an error naming the models that take them.
+pub(super) fn model_source(
+    model: &str,
+    seed: u64,
+    param_file: Option<&std::path::Path>,
+    params: &[String],
+) -> Result<super::ModelSource> {
+    if model == "murex" {
+        let p = murex_params(param_file, params)?;
+        return Ok(super::ModelSource {
+            name: model.to_string(),
+            root: crate::models::murex::murex(&p, seed),
+        });
+    }
+    if !params.is_empty() || param_file.is_some() {
+        bail!(
+            "the model '{model}' has no parameters (--param/--params); the models with parameters are: {}",
+            PARAMETRIC.join(", ")
+        );
+    }
+    super::load_model(model)
+}
+
+/// The murex parameters: the defaults, or `param_file`'s (a partial RON struct), then each
+/// `KEY=VALUE` of `params` in order; the first bad file, key or value is the error.
+pub(super) fn murex_params(
+    param_file: Option<&std::path::Path>,
+    params: &[String],
+) -> Result<crate::models::murex::MurexParams> {
+    use crate::models::murex::MurexParams;
+    let mut p = match param_file {
+        Some(f) => MurexParams::from_ron_file(f).map_err(anyhow::Error::msg)?,
+        None => MurexParams::default(),
+    };
+    for kv in params {
+        p.set_assignment(kv).map_err(anyhow::Error::msg)?;
+    }
+    Ok(p)
+}
+
 /// Runs the build.
 pub fn run(a: Args) -> Result<()> {
     let pool = super::thread_pool(a.threads)?;
@@ -101,7 +154,7 @@ pub fn run(a: Args) -> Result<()> {
 
 fn build(a: &Args) -> Result<()> {
     let t0 = Instant::now();
-    let src = super::load_model(&a.model)?;
+    let src = model_source(&a.model, a.seed, a.param_file.as_deref(), &a.params)?;
     let model = Model::compile(&src.root)
         .with_context(|| format!("cannot compile the model {}", a.model))?;
     let t_compile = t0.elapsed().as_secs_f64();

@@ -12,6 +12,7 @@ use crate::blobtree::scene::Scene;
 mod build;
 mod contact;
 mod csg;
+mod figures;
 mod info;
 mod mesh;
 mod models;
@@ -50,6 +51,8 @@ pub enum Command {
     Contact(contact::Args),
     /// Mesh the iso-surface of a .vdb level set (.ply, .obj or .glb).
     Mesh(mesh::Args),
+    /// Render the chapter's figures, one PNG per figure (its stages side by side).
+    Figures(figures::Args),
 }
 
 /// Runs the parsed command line.
@@ -64,6 +67,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Csg(a) => csg::run(a),
         Command::Contact(a) => contact::run(a),
         Command::Mesh(a) => mesh::run(a),
+        Command::Figures(a) => figures::run(a),
     }
 }
 

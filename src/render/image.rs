@@ -53,6 +53,40 @@ pub struct Image {
     pub stats: TraceStats,
 }
 
+/// Encodes `RGBRGB…` 8-bit sRGB rows (`width · height · 3` bytes, such as
+/// [`Image::to_srgb8`] or panels of several images side by side) as a PNG.
+pub fn encode_srgb8_png<W: Write>(
+    w: W,
+    width: u32,
+    height: u32,
+    rgb: &[u8],
+) -> Result<(), png::EncodingError> {
+    let mut enc = png::Encoder::new(w, width, height);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    enc.set_compression(png::Compression::Best);
+    let mut writer = enc.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()
+}
+
+/// Writes [`encode_srgb8_png`]'s PNG atomically.
+pub fn write_srgb8_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    rgb: &[u8],
+) -> Result<(), RenderError> {
+    crate::io::write_atomic(path, |w| {
+        encode_srgb8_png(w, width, height, rgb).map_err(io::Error::other)
+    })
+    .map_err(|source| RenderError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
 /// A 4×4 ordered-dither threshold in `(−½, ½)` steps of one 8-bit level.
 #[inline]
 fn dither(x: u32, y: u32) -> f32 {
@@ -99,24 +133,12 @@ impl Image {
 
     /// Encodes the beauty as an 8-bit sRGB PNG.
     pub fn encode_png<W: Write>(&self, w: W) -> Result<(), png::EncodingError> {
-        let mut enc = png::Encoder::new(w, self.width, self.height);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-        enc.set_compression(png::Compression::Best);
-        let mut writer = enc.write_header()?;
-        writer.write_image_data(&self.to_srgb8())?;
-        writer.finish()
+        encode_srgb8_png(w, self.width, self.height, &self.to_srgb8())
     }
 
     /// Writes the beauty as an 8-bit sRGB PNG, atomically.
     pub fn write_png(&self, path: &Path) -> Result<(), RenderError> {
-        crate::io::write_atomic(path, |w| self.encode_png(w).map_err(io::Error::other)).map_err(
-            |source| RenderError::Write {
-                path: path.to_path_buf(),
-                source,
-            },
-        )
+        write_srgb8_png(path, self.width, self.height, &self.to_srgb8())
     }
 
     /// The EXR channels `(name, samples)` in the order listed in the [module docs](self).

@@ -114,8 +114,8 @@ pub struct AxialBend {
 /// outside the bends costs nothing.
 pub fn axial_spine(p: &MurexParams, delta: f64, roll: f64, bends: &[AxialBend]) -> Node {
     let mut n = Node::segment([0.0; 3], [0.0, 1.0, 0.0], p.axial_radius)
-        .with_part(part::CANAL)
-        .with_color(color::CANAL)
+        .with_part(part::CANAL_SPINE)
+        .with_color(color::CANAL_SPINE)
         .scale([1.0, delta, p.axial_z_scale])
         .taper(p.spine_taper_x / delta, p.spine_taper_z / delta)
         .rotate(-90.0, [0.0, 0.0, 1.0]);
@@ -130,45 +130,6 @@ pub fn axial_spine(p: &MurexParams, delta: f64, roll: f64, bends: &[AxialBend]) 
     } else {
         n
     }
-}
-
-/// Strength of the clipping primitive of [`clip_to_reach`]: its field is ≥ 1 out to 80% of
-/// its radius of influence, since (1 − 0.8²)³ · 22 = 1.03.
-const CLIP_STRENGTH: f64 = 22.0;
-
-/// The spine of [`axial_spine`] clipped to a capsule that holds its whole support:
-/// min(f_spine, f_clip), where the clipping segment primitive along the unbent spine has a
-/// field ≥ 1 ≥ f_spine wherever f_spine > 0, so the field, gradient, colour and part are the
-/// spine's exactly. What it changes is the *support box* and the interval bounds away from
-/// the spine, which nested bend warps make very loose (the enclosures of the current
-/// BlobTree grow with each nested bend; the report of issue 8 has the details): without the
-/// clip, the model's surface box took 50–115 s at res 256. Used when `axial_clip` is on.
-pub fn clip_to_reach(p: &MurexParams, spine: Node, delta: f64, bends: &[AxialBend]) -> Node {
-    // The unbent support: x ∈ [−δR, δ(1 + R)], |y| ≤ R, |z| ≤ zs·R (R the radius of
-    // influence of the unit line; the scale stretches its caps by δ, the taper only narrows).
-    // A bend by θ starting at s (in the xy-plane, z untouched) moves a point (x, y) by at
-    // most (x − s + |y|)·θ when x > s (the centreline by ≤ its arc length past the start
-    // times θ, the offset from it turned by ≤ θ), and nothing before s; nested bends add up,
-    // with 10% for the growth of the lengths. The roll turns about the segment's own axis.
-    let u = crate::blobtree::Falloff::Wyvill.iso_u();
-    let r = p.axial_radius / u;
-    let zs = p.axial_z_scale.max(1.0);
-    let end = delta * (1.0 + r);
-    let moved: f64 = bends
-        .iter()
-        .map(|b| (end - b.start + r).max(0.0) * b.degrees.abs().to_radians())
-        .sum();
-    let reach = (r * r + (zs * r) * (zs * r)).sqrt() + 1.1 * moved;
-    let radius_of_influence = reach / 0.8 * 1.02;
-    let clip = Node::segment(
-        [-delta * r, 0.0, 0.0],
-        [end, 0.0, 0.0],
-        radius_of_influence * u,
-    )
-    .with_strength(CLIP_STRENGTH)
-    .with_part(part::CANAL)
-    .with_color(color::CANAL);
-    Node::intersection(vec![spine, clip])
 }
 
 /// The random bends of one axial spine of length `delta` and its roll: `axial_bend_count`
@@ -234,13 +195,7 @@ pub fn axial_row(p: &MurexParams, seed: u64, v: usize, bent: bool) -> Option<Nod
                 + f.normal * (0.8 * f.radius)
                 + DVec3::Z * (p.axial_z_scale * p.axial_radius);
             let dir = f.normal.y.atan2(f.normal.x).to_degrees() - p.axial_tilt;
-            let spine = axial_spine(p, delta, roll, &bends);
-            let spine = if p.axial_clip && !bends.is_empty() {
-                clip_to_reach(p, spine, delta, &bends)
-            } else {
-                spine
-            };
-            spine
+            axial_spine(p, delta, roll, &bends)
                 .rotate(dir, [0.0, 0.0, 1.0])
                 .translate(base.to_array())
         })

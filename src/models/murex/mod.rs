@@ -44,7 +44,8 @@
 //! [`murex`] and the figures turn the result upright with [`upright`].
 //!
 //! **Parts and colours** (linear RGB, stand-ins until issue 7's textures):
-//! body 1, varix (spines + ridge) 2, bump 3, canal and axial spines 4, inside wall 5. The
+//! body 1, varix (spines + ridge) 2, bump 3, canal (axial) spines 4, inside wall 5, canal
+//! line 6 ([`part`]). The
 //! texture nodes of issue 7 can wrap the results of [`whorl_section`], [`varix`],
 //! [`bump_section`] and [`axial_spine_rows`] (f_textG / f_textF of eq 10.22–10.23): they
 //! are assembled in [`vb_whorl`] and [`murex`] only.
@@ -75,7 +76,6 @@ pub use bumps::{
 };
 pub use canal::{
     AxialBend, CanalFrame, axial_row, axial_spine, axial_spine_rows, canal_frame, canal_line,
-    clip_to_reach,
 };
 pub use figures::{figure_models, figure_models_with};
 pub use params::{MurexParams, PARAM_NAMES};
@@ -87,18 +87,32 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::blobtree::Node;
 
-/// Part ids (set on every primitive).
+/// Part ids (set on every primitive; the `part` grid and the meshes carry them). A blend
+/// takes the part of its largest contributor, a difference that of its base, so on the
+/// surface each id marks where that part dominates.
 pub mod part {
-    /// The main body whorl (B_g's point).
+    /// The main body whorl (B_g's point, eq 10.9).
     pub const BODY: i32 = 1;
-    /// Varices: spines and ridge.
+    /// Varices: spines and ridge (eq 10.10–10.12).
     pub const VARIX: i32 = 2;
-    /// Bumps.
+    /// Bumps (eq 10.13–10.16).
     pub const BUMP: i32 = 3;
-    /// The canal line and the axial spines on it.
-    pub const CANAL: i32 = 4;
-    /// The inside wall of the aperture.
+    /// The axial spines on the last whorl's canal (§10.4.4).
+    pub const CANAL_SPINE: i32 = 4;
+    /// The inside wall of the aperture (eq 10.21) and the aperture solid (eq 10.17–10.19,
+    /// only seen in its own figures: a difference keeps its base's part).
     pub const INSIDE_WALL: i32 = 5;
+    /// The canal: B_g's bent, tapered line (eq 10.9).
+    pub const CANAL: i32 = 6;
+    /// Every id with its name, in id order (for reports and legends).
+    pub const NAMES: &[(i32, &str)] = &[
+        (BODY, "body"),
+        (VARIX, "varix"),
+        (BUMP, "bump"),
+        (CANAL_SPINE, "canal spine"),
+        (INSIDE_WALL, "inside wall"),
+        (CANAL, "canal"),
+    ];
 }
 
 /// Stand-in colours (linear RGB) per part, until the textures of issue 7.
@@ -109,8 +123,10 @@ pub mod color {
     pub const VARIX: [f64; 3] = [0.26, 0.10, 0.045];
     /// Bumps: tan (sRGB ≈ 205, 165, 120).
     pub const BUMP: [f64; 3] = [0.61, 0.38, 0.19];
-    /// Canal and axial spines: light brown (sRGB ≈ 175, 125, 85).
+    /// Canal: light brown (sRGB ≈ 175, 125, 85).
     pub const CANAL: [f64; 3] = [0.43, 0.21, 0.09];
+    /// Axial canal spines: a darker brown (sRGB ≈ 150, 100, 65).
+    pub const CANAL_SPINE: [f64; 3] = [0.30, 0.13, 0.053];
     /// Inside wall: glossy pinkish white (sRGB ≈ 240, 222, 215).
     pub const INSIDE_WALL: [f64; 3] = [0.87, 0.73, 0.68];
     /// Figure 10.5's alternating section colours: dark.

@@ -122,9 +122,6 @@ pub struct MurexParams {
     pub axial_bend_range: [f64; 2],
     /// Random number of bends per spine (§10.4.4: 1–3).
     pub axial_bend_count: [usize; 2],
-    /// Clip each bent axial spine to a ball holding its support ([`super::clip_to_reach`]):
-    /// the field is unchanged, the bounds stay tight (nested bends make them loose).
-    pub axial_clip: bool,
 
     /// Instances of B_g_aperture (eq 10.18: 7, i.e. two past the end of the body).
     pub aperture_count: usize,
@@ -217,7 +214,6 @@ impl Default for MurexParams {
             axial_tilt: 25.0,
             axial_bend_range: [3.0, 9.0],
             axial_bend_count: [1, 3],
-            axial_clip: true,
 
             aperture_count: 7,
             aperture_shrink: 0.8,
@@ -312,7 +308,6 @@ param_fields!(
     axial_tilt,
     axial_bend_range,
     axial_bend_count,
-    axial_clip,
     aperture_count,
     aperture_shrink,
     aperture_canal_shrink,
@@ -619,7 +614,7 @@ mod tests {
         p.validate().unwrap();
         let back = MurexParams::from_ron_str(&p.to_ron_string()).unwrap();
         assert_eq!(back, p);
-        assert_eq!(PARAM_NAMES.len(), 51);
+        assert_eq!(PARAM_NAMES.len(), 50);
     }
 
     #[test]
