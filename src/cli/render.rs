@@ -33,7 +33,8 @@ pub struct Args {
     /// Vertical field of view, degrees.
     #[arg(long, default_value_t = 30.0)]
     pub fov: f64,
-    /// Also write an OpenEXR with layers: beauty RGB, depth.Z, normal.XYZ, part.id.
+    /// Also write an OpenEXR with layers: beauty RGB, depth.Z, normal.XYZ, part.id (and
+    /// thickness.T when the .vdb file has a `thickness` grid).
     #[arg(long)]
     pub exr: Option<PathBuf>,
     /// Write K views turning the azimuth by 360/K degrees each: OUT_000.png, OUT_001.png, …
