@@ -13,6 +13,7 @@ mod batch;
 mod build;
 mod contact;
 mod csg;
+mod figures;
 mod info;
 mod mesh;
 mod models;
@@ -53,6 +54,8 @@ pub enum Command {
     Mesh(mesh::Args),
     /// Run the jobs of a TOML batch file (builds, meshes, previews, thickness), with resume.
     Batch(batch::Args),
+    /// Render the chapter's figures, one PNG per figure (its stages side by side).
+    Figures(figures::Args),
 }
 
 /// Runs the parsed command line.
@@ -68,6 +71,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Contact(a) => contact::run(a),
         Command::Mesh(a) => mesh::run(a),
         Command::Batch(a) => batch::run(a),
+        Command::Figures(a) => figures::run(a),
     }
 }
 
