@@ -113,7 +113,7 @@ impl Image {
     }
 
     /// The beauty as 8-bit sRGB, `RGBRGB…` row by row: linear values through
-    /// [`shoulder`](super::shade::shoulder) (identity below 0.8, so the background is exact) and
+    /// [`shoulder`] (identity below 0.8, so the background is exact) and
     /// the sRGB curve, with a 4×4 ordered dither of one level (so gradients do not band).
     pub fn to_srgb8(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(self.beauty.len() * 3);

@@ -12,7 +12,7 @@
 //!   elevation; it looks at the centre of the box of the inside voxels, from the smallest
 //!   distance at which the corners of the per-leaf inside boxes fill `fill` of the image,
 //!   then re-aims so that their projection is centred.
-//! - **Tracing** ([`trace`]): trilinear φ, sphere-traced in band leaves, empty space jumped
+//! - **Tracing** ([`trace()`]): trilinear φ, sphere-traced in band leaves, empty space jumped
 //!   by an [`Occupancy`] pyramid of leaf cells (8³ … 4096³ blocks; the tree's own nodes when
 //!   the region is too large for one), hits refined to ~10⁻³ voxel.
 //! - **Shading** ([`shade`]): key light (Lambert + soft specular, shadow rays with a
