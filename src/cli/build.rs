@@ -100,6 +100,9 @@ pub fn run(a: Args) -> Result<()> {
 }
 
 fn build(a: &Args) -> Result<()> {
+    if let Some(pair) = crate::models::contact_pair(&a.model, a.seed) {
+        return super::build_contact::build(a, &pair);
+    }
     let t0 = Instant::now();
     let src = super::load_model(&a.model)?;
     let model = Model::compile(&src.root)

@@ -10,6 +10,7 @@ use crate::blobtree::Node;
 use crate::blobtree::scene::Scene;
 
 mod build;
+pub mod build_contact;
 mod contact;
 mod csg;
 mod info;

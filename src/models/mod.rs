@@ -5,7 +5,10 @@ use glam::DVec3;
 
 use crate::blobtree::{Falloff, Node};
 
+pub mod anemone;
 pub mod murex;
+
+pub use anemone::ContactPair;
 
 /// A built-in model: its name pattern and one-line description.
 pub struct Builtin {
@@ -38,6 +41,10 @@ pub const BUILTINS: &[Builtin] = &[
         description: "the Murex cabritii shell of the chapter (eq 10.1-10.23, no textures), default parameters, seed 1",
     },
     Builtin {
+        name: "anemone",
+        description: "the sea anemone on a rock of Fig. 10.1, base fitted by rigid contact in `whorl build` (seed varies the rock)",
+    },
+    Builtin {
         name: "helix-N",
         description: "N points on a conical helix, Wyvill fall-off, summed (the benchmark model shared with Fidget)",
     },
@@ -57,6 +64,7 @@ pub fn builtin(name: &str) -> Result<Node, UnknownModel> {
         "torus" => Node::circle([0.0; 3], [0.0, 1.0, 0.0], 1.0, 0.25),
         "capsule" => Node::segment([0.0, -1.0, 0.0], [0.0, 1.0, 0.0], 0.5),
         "murex" => murex::builtin_murex(),
+        "anemone" => anemone::builtin_anemone(),
         "blend-pair" => Node::blend(vec![
             Node::point([-0.6, 0.0, 0.0], 0.5),
             Node::point([0.6, 0.0, 0.0], 0.5),
@@ -66,6 +74,11 @@ pub fn builtin(name: &str) -> Result<Node, UnknownModel> {
             _ => return Err(UnknownModel(name.to_string())),
         },
     })
+}
+
+/// The built-ins that are two models joined by contact on the grid (`anemone`), for a seed.
+pub fn contact_pair(name: &str, seed: u64) -> Option<ContactPair> {
+    (name == "anemone").then(|| anemone::builtin_scene(seed).pair)
 }
 
 /// The benchmark helix: point i (t = i/N, i = 0..N) at (ρ cos 6πt, ρ sin 6πt, −0.8 + 1.2t),

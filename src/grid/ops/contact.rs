@@ -780,6 +780,20 @@ impl Ctx<'_> {
             bg,
             (&mut color[..], &mut part[..]),
         );
+        // Attributes from the deciding side at every voxel, also where the distance was
+        // rebuilt (the march would carry the nearest crossing's side into the other object's
+        // inside); each side's colour is already extended over the blocks.
+        color
+            .par_iter_mut()
+            .zip(part.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (c, p))| {
+                (*c, *p) = if fa[i] <= fb[i] {
+                    (sa.color[i], 1)
+                } else {
+                    (sb.color[i], 2)
+                };
+            });
         let combine = |v: &[f32]| v[0].min(v[1]);
         let packed = band::pack(
             self.blocks,
