@@ -114,12 +114,13 @@ pub fn render_contact(c: &Contact, opts: &RenderOptions) -> Result<Image> {
     Ok(crate::render::render(&c.union, opts)?)
 }
 
-/// The view of Fig. 10.1: the anemone on its rock seen slightly from above.
+/// The view of Fig. 10.1: the anemone on its rock seen from above at 35° (so the crown's
+/// spiral shows), azimuth 25°; otherwise `whorl render`'s defaults, so
+/// `whorl render anemone.vdb --size WxH --azimuth 25 --elevation 35` gives the same picture.
 pub fn fig_10_1_options(width: u32, height: u32) -> RenderOptions {
     RenderOptions {
         azimuth: 25.0,
-        elevation: 22.0,
-        fill: 0.9,
+        elevation: 35.0,
         ..RenderOptions::new(width, height)
     }
 }

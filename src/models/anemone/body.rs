@@ -15,11 +15,11 @@ pub fn disc_height(p: &AnemoneParams, foot_y: f64) -> f64 {
 pub fn column(p: &AnemoneParams, foot_y: f64) -> Vec<Node> {
     let top = disc_height(p, foot_y);
     vec![
-        // The column's line starts one radius above the foot, so its round end does not
-        // poke below the pedal disc's flat sole.
+        // The column's line starts one radius above the foot and ends one radius below the
+        // oral disc, so its round ends do not poke through the flat sole or dome the disc.
         Node::tapered_segment(
             [0.0, foot_y + p.column_radius_base, 0.0],
-            [0.0, top, 0.0],
+            [0.0, top - p.column_radius_top, 0.0],
             p.column_radius_base,
             p.column_radius_top,
         )
