@@ -235,12 +235,30 @@ fn the_base_follows_the_rock_and_the_tentacles_follow_the_golden_angle() {
 fn whorl_build_anemone_writes_the_contact_grids() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("anemone.vdb");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_whorl"))
-        .args(["build", "anemone", "--res", "96", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = |threads: &str, out: &std::path::Path| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_whorl"))
+            .args([
+                "build",
+                "anemone",
+                "--res",
+                "96",
+                "--threads",
+                threads,
+                "-o",
+            ])
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run("2", &out);
+    // The same file at any thread count.
+    let one = dir.path().join("one.vdb");
+    run("1", &one);
+    assert!(
+        std::fs::read(&out).unwrap() == std::fs::read(&one).unwrap(),
+        "the build differs between 1 and 2 threads"
+    );
     let f = whorl::io::vdb::read(&out).unwrap();
     let float = |name: &str| -> Grid<f32> {
         match &f.grid(name).unwrap_or_else(|| panic!("grid {name}")).data {

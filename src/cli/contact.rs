@@ -23,10 +23,10 @@ pub struct Args {
     pub output: PathBuf,
     /// Width of the propagation band around the contact, in world units (default: twice
     /// the penetration depth, at least 4 voxels).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub width: Option<f64>,
     /// Bulge control: amplitude = alpha × penetration depth (0: no bulge).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub alpha: f64,
     /// Only A deforms, conforming to B's surface.
     #[arg(long)]

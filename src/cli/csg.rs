@@ -95,6 +95,9 @@ pub fn run(a: Args) -> Result<()> {
 /// `part` (int32) grids of the same transform when the file has them. Its transform must be
 /// a uniform scale and translation; its background (the band) must be positive.
 pub(super) fn read_level_set(path: &Path) -> Result<(LevelSet, Transform)> {
+    if !path.is_file() {
+        bail!("cannot read {}: no such file", path.display());
+    }
     let file = vdb::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let surface = pick_surface(&file).with_context(|| {
         let names: Vec<String> = file
