@@ -99,7 +99,7 @@ fn the_base_follows_the_rock_and_the_tentacles_follow_the_golden_angle() {
                 let y1 = y - 0.5 * h;
                 let v = f(y1);
                 if v < 0.0 {
-                    break bisect(|t| f(t), y1, y);
+                    break bisect(f, y1, y);
                 }
                 y = y1;
                 assert!(y > -1.5, "no rock under ({x}, {z})");

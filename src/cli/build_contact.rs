@@ -1,7 +1,7 @@
 //! `whorl build` for a built-in that is two models joined by contact (`anemone`): both trees
 //! are sampled as two level sets on one lattice (the voxel size set by `--res` over the
 //! union of both surfaces' boxes, voxel (0, 0, 0) at the origin for both), then
-//! [`crate::grid::ops::contact`] gives the deformed objects and their union. The `.vdb` holds
+//! [`crate::grid::ops::contact()`] gives the deformed objects and their union. The `.vdb` holds
 //! `surface` (the union), `surface_a`, `surface_b`, `color` and `part` (1 for A, 2 for B),
 //! as `whorl contact` writes them. Also the library entry points for the figure of the
 //! anemone ([`sample_pair`], [`render_contact`], [`fig_10_1`]).
