@@ -11,6 +11,7 @@ use crate::blobtree::scene::Scene;
 
 mod batch;
 mod build;
+pub mod build_contact;
 mod contact;
 mod csg;
 mod figures;
