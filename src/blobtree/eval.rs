@@ -9,12 +9,17 @@
 //! child's colour where all are 0); ⊕n by f_iⁿ; ∪ and ∩ take the winning child's attributes;
 //! the difference keeps the base's colour and part (the cut surface is the base material);
 //! a controlled blend takes the winning group's Σ rule. The part id of a blend is the part of
-//! its largest child. Warps and transforms carry attributes with the point.
+//! its largest child. Warps and transforms carry attributes with the point. A textured
+//! primitive's colour is its texture's at the primitive's own coordinates (field-interpolated)
+//! or at the end of the gradient trace of its texture node (gradient-interpolated), see
+//! [`super::texture`]; texture work is done only when attributes are asked for.
 
 use glam::{Mat3A, Vec3A};
 
-use super::model::Model;
+use super::interval::Aabb;
+use super::model::{GradientTexture, Model};
 use super::program::{Op, Program};
+use super::texture::{SUPPORT_LEVEL, TRACE_STEPS, TexRef, shape_uv};
 
 /// What a batch evaluation computes besides the field.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -66,6 +71,10 @@ pub struct Evaluator {
     wc: Vec<Vec3A>,
     /// The largest child field per point (⊕n attribute scratch).
     m: Vec<f32>,
+    /// The evaluator of gradient-texture traces (never asked for attributes).
+    inner: Option<Box<Evaluator>>,
+    /// Colours of the gradient-texture nodes met in this run: (node id, colour per point).
+    gcache: Vec<(u32, Vec<Vec3A>)>,
     /// Primitive evaluations performed (points × primitives), for the sampler's counters.
     pub primitive_evaluations: u64,
     /// Of those, the ones with a non-zero field: the point lay in the primitive's support.
@@ -193,6 +202,7 @@ impl Evaluator {
     ) {
         let n = points.len();
         self.reserve(program, n, want);
+        self.gcache.clear();
         self.pts[..n].copy_from_slice(points);
         if want.gradient {
             self.jac[..n].fill(Mat3A::IDENTITY);
@@ -258,6 +268,35 @@ impl Evaluator {
                     if want.attributes {
                         self.c[o..o + n].fill(pr.color);
                         self.part[o..o + n].fill(pr.part);
+                        match pr.texture {
+                            None => {}
+                            Some(TexRef::Field(t)) => {
+                                let m = &model.mapped[t as usize];
+                                let (c, pts) = (&mut self.c[o..o + n], &self.pts[s..s + n]);
+                                for i in 0..n {
+                                    let lp = pr.to_local.transform_point3a(pts[i]);
+                                    c[i] = m.color(shape_uv(&pr.shape, lp));
+                                }
+                            }
+                            Some(TexRef::Gradient(g)) => {
+                                let k = match self.gcache.iter().position(|(id, _)| *id == g) {
+                                    Some(k) => k,
+                                    None => {
+                                        let world = self.pts[..n].to_vec();
+                                        let inner = self.inner.get_or_insert_with(Default::default);
+                                        let cols = gradient_colors(
+                                            inner,
+                                            model,
+                                            &model.gradient[g as usize],
+                                            &world,
+                                        );
+                                        self.gcache.push((g, cols));
+                                        self.gcache.len() - 1
+                                    }
+                                };
+                                self.c[o..o + n].copy_from_slice(&self.gcache[k].1);
+                            }
+                        }
                     }
                     top += 1;
                 }
@@ -511,6 +550,74 @@ impl Evaluator {
             }
         }
     }
+}
+
+/// The colours of gradient-interpolated texture node `gt` at world points `world`: each point,
+/// taken to the node's frame, follows the gradient of the node's subtree there to the support
+/// level, then is parameterised by the support (see [`super::texture`]).
+fn gradient_colors(
+    inner: &mut Evaluator,
+    model: &Model,
+    gt: &GradientTexture,
+    world: &[Vec3A],
+) -> Vec<Vec3A> {
+    let n = world.len();
+    let mut q: Vec<Vec3A> = world
+        .iter()
+        .map(|&p| {
+            gt.to_local
+                .transform_point3a(model.space_point(gt.space, p))
+        })
+        .collect();
+    let sub = &*gt.model;
+    if gt.max_step > 0.0 && q.iter().all(|p| p.is_finite()) {
+        let (lo, hi) = q
+            .iter()
+            .fold((q[0], q[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+        // The trace moves no point further than this: the pruned program is exact on it.
+        let reach = gt.max_step * TRACE_STEPS as f32 * (1.0 + 1e-3) + 1e-6;
+        let prog = sub.program().prune(sub, &Aabb::new(lo, hi).dilate(reach));
+        let want = Want {
+            gradient: true,
+            attributes: false,
+        };
+        let mut out = Batch::default();
+        let mut active = vec![true; n];
+        let mut prev_f = vec![f32::NEG_INFINITY; n];
+        let mut prev_q = q.clone();
+        for _ in 0..TRACE_STEPS {
+            inner.eval_batch(sub, &prog, &q, want, &mut out);
+            let mut moving = false;
+            for i in 0..n {
+                if !active[i] {
+                    continue;
+                }
+                let f = out.field[i];
+                let g = out.gradient[i];
+                let gl = g.length();
+                if f < prev_f[i] {
+                    // The last step went past the top: keep the point before it.
+                    q[i] = prev_q[i];
+                    active[i] = false;
+                    continue;
+                }
+                if f <= 0.0 || f >= SUPPORT_LEVEL || !(gl > 0.0) || !gl.is_finite() {
+                    active[i] = false;
+                    continue;
+                }
+                prev_f[i] = f;
+                prev_q[i] = q[i];
+                let t = ((SUPPORT_LEVEL - f) / gl).min(gt.max_step);
+                q[i] += g * (t / gl);
+                moving = true;
+            }
+            if !moving {
+                break;
+            }
+        }
+    }
+    let m = &model.mapped[gt.mapped as usize];
+    q.iter().map(|&p| m.color(gt.support.uv(p))).collect()
 }
 
 fn grow<T: Copy>(v: &mut Vec<T>, n: usize, fill: T) {

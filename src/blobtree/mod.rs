@@ -25,6 +25,7 @@ mod node;
 mod program;
 pub mod scene;
 mod skeleton;
+pub mod texture;
 mod warp;
 
 pub use eval::{Batch, Evaluator, Sample, Want};
@@ -37,4 +38,5 @@ pub use node::{
 };
 pub use program::{Instr, Op, Program, SpaceRef};
 pub use skeleton::Shape;
+pub use texture::{ShellTextures, Support, TexRef, Texture, Uv, shell_textures};
 pub use warp::Warp;

@@ -13,6 +13,7 @@ use super::interval::{Aabb, rounding_margin};
 use super::node::{Node, Skeleton};
 use super::program::{Instr, Op, Program};
 use super::skeleton::Shape;
+use super::texture::{Mapped, SupportShape, TexRef};
 use super::warp::Warp;
 
 /// The largest tree [`Model::compile`] accepts.
@@ -55,6 +56,9 @@ pub struct Prim {
     pub color: Vec3A,
     /// Part id.
     pub part: i32,
+    /// The texture that colours it (the innermost texture node above it), if any; `color`
+    /// then holds the texture's mean colour.
+    pub texture: Option<TexRef>,
     /// ‖∂(local point)/∂(world point)‖₂ bound over the support (affine and warp chain).
     pub chain_norm: f32,
     /// ‖∂(local point)/∂(space point)‖₂: the norm of `to_local`'s linear part.
@@ -87,12 +91,37 @@ pub struct Model {
     pub(crate) spaces: Vec<Space>,
     program: Program,
     node_count: usize,
+    /// The texture of every texture node, by id (`TexRef::Field(id)` / `TexRef::Gradient(id)`
+    /// index it through `gradient` for the latter).
+    pub(crate) mapped: Vec<Mapped>,
+    /// The gradient-interpolated texture nodes.
+    pub(crate) gradient: Vec<GradientTexture>,
+}
+
+/// A compiled gradient-interpolated texture node.
+#[derive(Clone, Debug)]
+pub(crate) struct GradientTexture {
+    /// Index into `Model::mapped`.
+    pub mapped: u32,
+    /// The parameterised support in the node's frame.
+    pub support: SupportShape,
+    /// The node's space and the map from it to the node's frame.
+    pub space: u32,
+    pub to_local: Affine3A,
+    /// The node's subtree compiled on its own, in the node's frame: the trace follows its
+    /// gradient there, so the warps and transforms above the node carry the pattern with the
+    /// shape.
+    pub model: Box<Model>,
+    /// The longest trace step (node-frame units).
+    pub max_step: f32,
 }
 
 struct Ctx {
     space: u32,
     /// Current space → current frame (f64 while composing).
     to_local: DAffine3,
+    /// The innermost texture node above.
+    texture: Option<TexRef>,
 }
 
 struct Builder {
@@ -102,6 +131,8 @@ struct Builder {
     space_up: Vec<Affine3A>,
     instrs: Vec<Instr>,
     groups: Vec<u32>,
+    mapped: Vec<Mapped>,
+    gradient: Vec<GradientTexture>,
 }
 
 impl Model {
@@ -126,12 +157,15 @@ impl Model {
             space_up: vec![Affine3A::IDENTITY],
             instrs: Vec::new(),
             groups: Vec::new(),
+            mapped: Vec::new(),
+            gradient: Vec::new(),
         };
         b.node(
             root,
             &Ctx {
                 space: 0,
                 to_local: DAffine3::IDENTITY,
+                texture: None,
             },
         )?;
         if b.spaces.len() > u16::MAX as usize {
@@ -143,6 +177,8 @@ impl Model {
             spaces: b.spaces,
             program: Program::default(),
             node_count: n,
+            mapped: b.mapped,
+            gradient: b.gradient,
         };
         let mut program = Program {
             instrs: b.instrs,
@@ -188,6 +224,16 @@ impl Model {
     /// The global Lipschitz constant of the whole model's field (may be infinite).
     pub fn lipschitz(&self) -> f32 {
         self.program.instrs.last().map_or(0.0, |i| i.lipschitz)
+    }
+
+    /// The point of world point `p` in space `s` (the same operations as evaluation).
+    pub(crate) fn space_point(&self, s: u32, p: Vec3A) -> Vec3A {
+        if s == 0 {
+            return p;
+        }
+        let sp = &self.spaces[s as usize];
+        let q = self.space_point(sp.parent, p);
+        sp.warp.inverse(sp.pre.transform_point3a(q))
     }
 
     /// The first primitive (or constant's primitive) in the subtree of instruction `idx`.
@@ -318,6 +364,79 @@ impl Builder {
                 distance,
                 child,
             } => self.warp(Warp::bend(degrees.get(), distance.get()), child, ctx),
+            Node::TextureF {
+                texture,
+                repeat,
+                offset,
+                child,
+            } => {
+                let id = self.mapped.len() as u32;
+                self.mapped.push(Mapped::new(texture, *repeat, *offset));
+                self.node(
+                    child,
+                    &Ctx {
+                        space: ctx.space,
+                        to_local: ctx.to_local,
+                        texture: Some(TexRef::Field(id)),
+                    },
+                )
+            }
+            Node::TextureG {
+                texture,
+                support,
+                repeat,
+                offset,
+                child,
+            } => {
+                let mapped = self.mapped.len() as u32;
+                self.mapped.push(Mapped::new(texture, *repeat, *offset));
+                let support = match support {
+                    super::texture::Support::Skeleton(sk) => {
+                        SupportShape::Shape(compile_skeleton(sk, 1.0).0)
+                    }
+                    super::texture::Support::HelicoSpiral {
+                        beta,
+                        rho,
+                        r0,
+                        from,
+                        to,
+                    } => SupportShape::Spiral {
+                        beta: beta.get(),
+                        ln_rho: rho.get().ln(),
+                        r0: r0.get(),
+                        from: from.get(),
+                        to: to.get(),
+                    },
+                };
+                let sub = Model::compile(child)?;
+                // A quarter of the smallest radius of influence, in the node's frame.
+                let mut step = f32::INFINITY;
+                for p in &sub.prims {
+                    let norm = if p.chain_norm.is_finite() && p.chain_norm > 0.0 {
+                        p.chain_norm
+                    } else {
+                        p.local_norm
+                    };
+                    step = step.min(0.25 * p.r / norm);
+                }
+                let id = self.gradient.len() as u32;
+                self.gradient.push(GradientTexture {
+                    mapped,
+                    support,
+                    space: ctx.space,
+                    to_local: to_f32(&ctx.to_local),
+                    model: Box::new(sub),
+                    max_step: if step.is_finite() { step } else { 0.0 },
+                });
+                self.node(
+                    child,
+                    &Ctx {
+                        space: ctx.space,
+                        to_local: ctx.to_local,
+                        texture: Some(TexRef::Gradient(id)),
+                    },
+                )
+            }
         }
     }
 
@@ -325,6 +444,7 @@ impl Builder {
         let c = Ctx {
             space: ctx.space,
             to_local: forward.inverse() * ctx.to_local,
+            texture: ctx.texture,
         };
         self.node(child, &c)
     }
@@ -348,6 +468,7 @@ impl Builder {
             &Ctx {
                 space: id,
                 to_local: DAffine3::IDENTITY,
+                texture: ctx.texture,
             },
         )
     }
@@ -388,80 +509,7 @@ impl Builder {
         part: i32,
         ctx: &Ctx,
     ) -> Result<(), CompileError> {
-        let v = |x: &super::node::Vector| Vec3A::from(x.dvec().as_vec3());
-        let (shape, visible) = match skeleton {
-            Skeleton::Point { center } => (Shape::Point { c: v(center) }, radius),
-            Skeleton::Segment { a, b } => {
-                let ab = v(b) - v(a);
-                let l2 = ab.length_squared();
-                (
-                    Shape::Segment {
-                        a: v(a),
-                        ab,
-                        inv_len2: if l2 > 0.0 { 1.0 / l2 } else { 0.0 },
-                    },
-                    radius,
-                )
-            }
-            Skeleton::TaperedSegment { a, b, end_radius } => (
-                Shape::round_cone(v(a), v(b), radius as f32, end_radius.get() as f32),
-                radius.max(end_radius.get()),
-            ),
-            Skeleton::Cone {
-                base,
-                apex,
-                base_radius,
-            } => {
-                let axis = apex.dvec() - base.dvec();
-                let h = axis.length();
-                let br = base_radius.get();
-                if h == 0.0 {
-                    (
-                        Shape::Disc {
-                            c: v(base),
-                            n: Vec3A::Y,
-                            rho: br as f32,
-                        },
-                        radius,
-                    )
-                } else {
-                    (
-                        Shape::Cone {
-                            base: v(base),
-                            axis: Vec3A::from((axis / h).as_vec3()),
-                            h: h as f32,
-                            b: br as f32,
-                            slant: (br * br + h * h).sqrt() as f32,
-                        },
-                        radius,
-                    )
-                }
-            }
-            Skeleton::Circle {
-                center,
-                normal,
-                ring_radius,
-            } => (
-                Shape::Circle {
-                    c: v(center),
-                    n: Vec3A::from(normal.unit().as_vec3()),
-                    rho: ring_radius.get() as f32,
-                },
-                radius,
-            ),
-            Skeleton::Disc {
-                center,
-                normal,
-                disc_radius,
-            } => (
-                Shape::Disc {
-                    c: v(center),
-                    n: Vec3A::from(normal.unit().as_vec3()),
-                    rho: disc_radius.get() as f32,
-                },
-                radius,
-            ),
-        };
+        let (shape, visible) = compile_skeleton(skeleton, radius);
         let r = visible / falloff.iso_u();
         let to_local = to_f32(&ctx.to_local);
         let local_support = shape.reach_box(r as f32 * (1.0 + 1e-6));
@@ -493,8 +541,16 @@ impl Builder {
             inv_r2: (1.0 / (r * r)) as f32,
             strength: strength as f32,
             falloff,
-            color: Vec3A::from(DVec3::from_array(color).as_vec3()),
+            color: match ctx.texture {
+                Some(TexRef::Field(id)) => self.mapped[id as usize].mean,
+                Some(TexRef::Gradient(id)) => {
+                    let m = self.gradient[id as usize].mapped;
+                    self.mapped[m as usize].mean
+                }
+                None => Vec3A::from(DVec3::from_array(color).as_vec3()),
+            },
             part,
+            texture: ctx.texture,
             chain_norm: spectral_norm(&lin) as f32 * (1.0 + 1e-6),
             local_norm: spectral_norm(&lin) as f32 * (1.0 + 1e-6),
             scale: scale.max(1.0),
@@ -581,6 +637,84 @@ impl Builder {
             stack.push(l);
             ins.lipschitz = l;
         }
+    }
+}
+
+/// A skeleton in its frame as a [`Shape`], with the radius that bounds its visible extent.
+pub(crate) fn compile_skeleton(skeleton: &Skeleton, radius: f64) -> (Shape, f64) {
+    let v = |x: &super::node::Vector| Vec3A::from(x.dvec().as_vec3());
+    match skeleton {
+        Skeleton::Point { center } => (Shape::Point { c: v(center) }, radius),
+        Skeleton::Segment { a, b } => {
+            let ab = v(b) - v(a);
+            let l2 = ab.length_squared();
+            (
+                Shape::Segment {
+                    a: v(a),
+                    ab,
+                    inv_len2: if l2 > 0.0 { 1.0 / l2 } else { 0.0 },
+                },
+                radius,
+            )
+        }
+        Skeleton::TaperedSegment { a, b, end_radius } => (
+            Shape::round_cone(v(a), v(b), radius as f32, end_radius.get() as f32),
+            radius.max(end_radius.get()),
+        ),
+        Skeleton::Cone {
+            base,
+            apex,
+            base_radius,
+        } => {
+            let axis = apex.dvec() - base.dvec();
+            let h = axis.length();
+            let br = base_radius.get();
+            if h == 0.0 {
+                (
+                    Shape::Disc {
+                        c: v(base),
+                        n: Vec3A::Y,
+                        rho: br as f32,
+                    },
+                    radius,
+                )
+            } else {
+                (
+                    Shape::Cone {
+                        base: v(base),
+                        axis: Vec3A::from((axis / h).as_vec3()),
+                        h: h as f32,
+                        b: br as f32,
+                        slant: (br * br + h * h).sqrt() as f32,
+                    },
+                    radius,
+                )
+            }
+        }
+        Skeleton::Circle {
+            center,
+            normal,
+            ring_radius,
+        } => (
+            Shape::Circle {
+                c: v(center),
+                n: Vec3A::from(normal.unit().as_vec3()),
+                rho: ring_radius.get() as f32,
+            },
+            radius,
+        ),
+        Skeleton::Disc {
+            center,
+            normal,
+            disc_radius,
+        } => (
+            Shape::Disc {
+                c: v(center),
+                n: Vec3A::from(normal.unit().as_vec3()),
+                rho: disc_radius.get() as f32,
+            },
+            radius,
+        ),
     }
 }
 

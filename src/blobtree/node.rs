@@ -3,11 +3,13 @@
 //! Every number that must satisfy a rule is held in a validating type ([`Radius`],
 //! [`Positive`], [`Finite`], [`Vector`], [`Direction`]), so a tree that exists is valid: the
 //! scene reader reports a violated rule with the line and column where the number stands.
-//! Angles are in degrees, as in the chapter. Colours are linear RGB in [0, 1].
+//! Angles are in degrees, as in the chapter. Colours are linear RGB in [0, 1]. Texture nodes
+//! hold a [`Texture`] (of [`super::texture`]).
 
 use serde::{Deserialize, Serialize};
 
 use super::falloff::Falloff;
+use super::texture::{Support, Texture, Uv};
 
 /// Why a number or a node was refused.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -520,6 +522,38 @@ pub enum Node {
         /// The child.
         child: Box<Node>,
     },
+    /// Field-interpolated texture f_textF(t)(B) (see [`super::texture`]): every primitive of
+    /// the child takes its colour from `texture` at its own skeleton coordinates (u, v); the
+    /// colours blend by the field contributions. Field and gradient are unchanged.
+    TextureF {
+        /// The texture.
+        texture: Texture,
+        /// Scale of (u, v) before the lookup (default (1, 1)).
+        #[serde(default = "uv_one", skip_serializing_if = "is_uv_one")]
+        repeat: Uv,
+        /// Offset of (u, v) after the scale (default (0, 0)).
+        #[serde(default = "uv_zero", skip_serializing_if = "is_uv_zero")]
+        offset: Uv,
+        /// The child.
+        child: Box<Node>,
+    },
+    /// Gradient-interpolated texture f_textG(t)(B) (see [`super::texture`]): (u, v) from
+    /// following the child's gradient to its support surface, parameterised by `support` in
+    /// this node's frame. Field and gradient are unchanged.
+    TextureG {
+        /// The texture.
+        texture: Texture,
+        /// The parameterised support (a skeleton or the helico-spiral).
+        support: Support,
+        /// Scale of (u, v) before the lookup (default (1, 1)).
+        #[serde(default = "uv_one", skip_serializing_if = "is_uv_one")]
+        repeat: Uv,
+        /// Offset of (u, v) after the scale (default (0, 0)).
+        #[serde(default = "uv_zero", skip_serializing_if = "is_uv_zero")]
+        offset: Uv,
+        /// The child.
+        child: Box<Node>,
+    },
     /// Bend by `degrees` about the z-axis over `distance` units along +x (Barr's bend, MATH.md
     /// §2.7, relabelled): the part x ∈ [0, distance] curls toward +y (for positive angles) about
     /// an axis parallel to z at y = 1/k, k = angle/distance; x < 0 stays, x > distance continues
@@ -539,6 +573,18 @@ fn one() -> Positive {
 }
 fn is_one(v: &Positive) -> bool {
     v.0 == 1.0
+}
+fn uv_one() -> Uv {
+    Uv::ONE
+}
+fn is_uv_one(v: &Uv) -> bool {
+    *v == Uv::ONE
+}
+fn uv_zero() -> Uv {
+    Uv::ZERO
+}
+fn is_uv_zero(v: &Uv) -> bool {
+    *v == Uv::ZERO
 }
 fn is_default<T: Default + PartialEq>(v: &T) -> bool {
     *v == T::default()
@@ -739,6 +785,68 @@ impl Node {
         }
     }
 
+    /// Field-interpolated texture over this node (see [`Node::TextureF`]).
+    pub fn texture_f(self, texture: Texture) -> Node {
+        Node::TextureF {
+            texture,
+            repeat: Uv::ONE,
+            offset: Uv::ZERO,
+            child: Box::new(self),
+        }
+    }
+
+    /// Gradient-interpolated texture over this node (see [`Node::TextureG`]).
+    pub fn texture_g(self, texture: Texture, support: Support) -> Node {
+        Node::TextureG {
+            texture,
+            support,
+            repeat: Uv::ONE,
+            offset: Uv::ZERO,
+            child: Box::new(self),
+        }
+    }
+
+    /// Sets the (u, v) scale and offset of a texture node (no effect on other nodes).
+    pub fn with_uv(mut self, repeat_uv: [f64; 2], offset_uv: [f64; 2]) -> Node {
+        if let Node::TextureF { repeat, offset, .. } | Node::TextureG { repeat, offset, .. } =
+            &mut self
+        {
+            *repeat = Uv::try_from(repeat_uv).expect("finite repeat");
+            *offset = Uv::try_from(offset_uv).expect("finite offset");
+        }
+        self
+    }
+
+    /// Reads every image texture of the tree that is not loaded yet, resolving relative
+    /// paths against `base`.
+    pub fn load_images(
+        &mut self,
+        base: &std::path::Path,
+    ) -> Result<(), super::texture::TextureError> {
+        match self {
+            Node::TextureF { texture, child, .. } | Node::TextureG { texture, child, .. } => {
+                texture.load_images(base)?;
+                child.load_images(base)
+            }
+            Node::Primitive { .. } => Ok(()),
+            Node::Union { children }
+            | Node::Intersection { children }
+            | Node::Difference { children }
+            | Node::Blend { children }
+            | Node::SuperBlend { children, .. } => {
+                children.iter_mut().try_for_each(|c| c.load_images(base))
+            }
+            Node::Controlled(c) => c.children.iter_mut().try_for_each(|c| c.load_images(base)),
+            Node::Translate { child, .. }
+            | Node::Scale { child, .. }
+            | Node::Rotate { child, .. }
+            | Node::Transform { child, .. }
+            | Node::Twist { child, .. }
+            | Node::Taper { child, .. }
+            | Node::Bend { child, .. } => child.load_images(base),
+        }
+    }
+
     /// The number of nodes in the tree (this one included).
     pub fn count(&self) -> usize {
         1 + self.children().iter().map(|c| c.count()).sum::<usize>()
@@ -768,7 +876,9 @@ impl Node {
             | Node::Transform { child, .. }
             | Node::Twist { child, .. }
             | Node::Taper { child, .. }
-            | Node::Bend { child, .. } => std::slice::from_ref(child),
+            | Node::Bend { child, .. }
+            | Node::TextureF { child, .. }
+            | Node::TextureG { child, .. } => std::slice::from_ref(child),
         }
     }
 
@@ -787,6 +897,25 @@ impl Node {
                     } else {
                         path.join("/")
                     }
+                )));
+            }
+            let texture_rule = match n {
+                Node::TextureF { texture, .. } => texture.check(),
+                Node::TextureG {
+                    texture, support, ..
+                } => texture.check().and_then(|()| support.check()),
+                _ => Ok(()),
+            };
+            if let Err(e) = texture_rule {
+                return Err(Invalid(format!(
+                    "{} at {}: {}",
+                    kind,
+                    if path.is_empty() {
+                        "the root".to_string()
+                    } else {
+                        path.join("/")
+                    },
+                    e.0
                 )));
             }
             if kids.len() > MAX_CHILDREN {
@@ -821,6 +950,8 @@ impl Node {
             Node::Twist { .. } => "Twist",
             Node::Taper { .. } => "Taper",
             Node::Bend { .. } => "Bend",
+            Node::TextureF { .. } => "TextureF",
+            Node::TextureG { .. } => "TextureG",
         }
     }
 }

@@ -11,6 +11,10 @@
 //! )
 //! ```
 //!
+//! Image textures (`Image(path: "textures/shell.png")`) are read at load, their paths taken
+//! relative to the scene file; a missing or unreadable image is an error naming the scene file
+//! and the image.
+//!
 //! Loading validates every rule (finite numbers, radii > 0, blend groups in range, invertible
 //! matrices, operators with children, at most [`MAX_SCENE_NODES`] nodes, nesting at most
 //! [`MAX_DEPTH`] deep) and reports the first violation with the file, line and column.
@@ -78,7 +82,8 @@ fn options() -> ron::Options {
 }
 
 impl Scene {
-    /// Parses and validates a scene from text; `path` names it in errors.
+    /// Parses and validates a scene from text; `path` names it in errors, and image textures
+    /// are resolved against its directory.
     pub fn from_str(text: &str, path: &Path) -> Result<Scene, SceneError> {
         let err = |line, col, message: String| SceneError {
             path: path.to_path_buf(),
@@ -86,7 +91,7 @@ impl Scene {
             col,
             message,
         };
-        let scene: Scene = options()
+        let mut scene: Scene = options()
             .from_str(text)
             .map_err(|e| err(e.position.line, e.position.col, e.code.to_string()))?;
         let n = scene.root.count();
@@ -97,6 +102,12 @@ impl Scene {
                 format!("{n} nodes, more than the limit of {MAX_SCENE_NODES}"),
             ));
         }
+        // Image textures: paths are relative to the scene file.
+        let base = path.parent().unwrap_or(Path::new(""));
+        scene
+            .root
+            .load_images(base)
+            .map_err(|e| err(0, 0, e.to_string()))?;
         scene.root.check_structure().map_err(|e| err(0, 0, e.0))?;
         Ok(scene)
     }

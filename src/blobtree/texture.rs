@@ -1,0 +1,900 @@
+//! 2D textures on the BlobTree: the texture nodes f_textF (field-interpolated) and f_textG
+//! (gradient-interpolated) of the chapter's §10.5, procedural and image textures, and the
+//! four default shell textures of Fig 10.12.
+//!
+//! MATH.md §3.1 gives only a reading of these two methods ([U]: Tigges & Wyvill 1998 could
+//! not be read). The definitions implemented here are:
+//!
+//! * **Texture coordinates of a skeleton** (the primitive's own parameterisation, in the
+//!   primitive's local frame, i.e. after every transform and warp above it, so the pattern
+//!   follows twist, taper and bend). With the *closest skeleton point*:
+//!   - point: spherical angles about local y: u = longitude/2π (atan2(z, x)), v = polar/π;
+//!   - segment, tapered segment, cone: u = t ∈ [0, 1], the coordinate of the closest axis
+//!     point from `a` (base) to `b` (apex); v = angle around the axis / 2π;
+//!   - circle: u = angle of the closest ring point around the normal / 2π, v = angle around
+//!     the tube (from the outward radial direction toward the normal) / 2π;
+//!   - disc: u = distance from the centre / disc radius (clamped to 1), v = angle / 2π.
+//!
+//!   Angles around a direction d are measured in the frame (e₁, e₂ = d × e₁), e₁ the world
+//!   axis least aligned with d (the first of x, y, z on ties) made orthogonal to d; for a
+//!   segment along x that is atan2(w·z, w·y), along y atan2(−w·z, w·x). Angles are in [0, 1).
+//! * **Field-interpolated, [`Node::TextureF`](super::Node::TextureF)**: every primitive of
+//!   the subtree takes its colour from the texture at its own (u, v). The colours then
+//!   combine by the attribute rules of MATH.md §3.2 (Σ by the positive fields, ⊕n by fⁿ, ∪/∩
+//!   the winning child, …), so where textured parts blend, their textures blend with weights
+//!   equal to their field contributions.
+//! * **Gradient-interpolated, [`Node::TextureG`](super::Node::TextureG)**: a point p, taken to
+//!   the texture node's frame (through the transforms and warps above the node, as for the
+//!   field), is moved there along the normalised gradient of the subtree's own field (the
+//!   subtree compiled on its own; the streamline of its gradient flow, uphill) to the
+//!   *support surface* S = {f_subtree = [`SUPPORT_LEVEL`]}, an
+//!   inner iso-surface that lies around the skeletons: up to [`TRACE_STEPS`] Newton steps
+//!   along ∇f/|∇f| of length min((L − f)/|∇f|, h_max), h_max a quarter of the smallest
+//!   primitive radius of influence of the subtree; the trace stops early when the field stops
+//!   growing (it keeps the last point where it grew) and does not move points where the field
+//!   or its gradient is 0. The point reached is parameterised by the node's [`Support`]
+//!   (a skeleton, by its closest point as above, or the helico-spiral: θ and the angle around
+//!   the generating curve), in the texture node's frame. The colour is given to every
+//!   primitive of the subtree, so it too blends with the rest of the tree by §3.2. Where
+//!   one primitive's skeleton is the support, the gradient is radial and the trace changes
+//!   neither t nor the angle: the two methods agree there.
+//! * **Nesting**: the innermost texture node above a primitive decides its colour; a
+//!   primitive under no texture node keeps its constant `color`.
+//! * Texture nodes change attributes only: the compiled program, so the field, the gradient,
+//!   the bounds and the pruning, is the same instruction for instruction as without them.
+//!   A subtree that bounds prove constant over a box (a pruned `Const`) carries the texture's
+//!   [`Texture::mean`] colour.
+//!
+//! Colours are linear RGB. Texture coordinates are scaled by the node's `repeat` and shifted by
+//! its `offset`, then wrapped to [0, 1)² (every texture is periodic on the unit square). Image
+//! textures are sampled bilinearly with wrap; texel (i, j) (j counted from the top row) is
+//! centred at ((i + ½)/w, (j + ½)/h). PNG values are sRGB-encoded and are decoded to linear;
+//! EXR values are linear and are clamped to [0, 1].
+
+use std::path::Path;
+use std::sync::Arc;
+
+use glam::{Vec2, Vec3A};
+use serde::{Deserialize, Serialize};
+
+use super::node::{Color, Finite, Invalid, Positive, Skeleton};
+use super::skeleton::Shape;
+
+/// Support level L of the gradient-interpolated trace (a field of 1 is the skeleton of a lone
+/// primitive of strength 1; the surface is at 0.5).
+pub const SUPPORT_LEVEL: f32 = 0.85;
+/// The most Newton steps of the gradient-interpolated trace.
+pub const TRACE_STEPS: usize = 12;
+/// The largest image accepted, in pixels along either side.
+pub const MAX_IMAGE_SIDE: u32 = 8192;
+
+/// A pair of finite numbers (texture-coordinate scale or offset).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "[f64; 2]", into = "[f64; 2]")]
+pub struct Uv(pub(crate) [f64; 2]);
+
+impl TryFrom<[f64; 2]> for Uv {
+    type Error = Invalid;
+    fn try_from(v: [f64; 2]) -> Result<Self, Invalid> {
+        for c in v {
+            Finite::try_from(c)?;
+        }
+        Ok(Uv(v))
+    }
+}
+
+impl From<Uv> for [f64; 2] {
+    fn from(v: Uv) -> [f64; 2] {
+        v.0
+    }
+}
+
+impl Uv {
+    /// (1, 1): the default `repeat`.
+    pub const ONE: Uv = Uv([1.0, 1.0]);
+    /// (0, 0): the default `offset`.
+    pub const ZERO: Uv = Uv([0.0, 0.0]);
+    /// The pair.
+    pub fn get(self) -> [f64; 2] {
+        self.0
+    }
+}
+
+/// A decoded image: linear RGB texels, rows from the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageData {
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// `width × height` linear RGB texels, row-major from the top row.
+    pub texels: Vec<[f32; 3]>,
+}
+
+/// Why an image texture could not be loaded.
+#[derive(Debug, thiserror::Error)]
+#[error("image texture {path}: {message}")]
+pub struct TextureError {
+    /// The image file as resolved.
+    pub path: String,
+    /// What was wrong.
+    pub message: String,
+}
+
+/// A 2D texture on the unit square, periodic in u and v.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Texture {
+    /// One colour.
+    Solid {
+        /// The colour.
+        color: Color,
+    },
+    /// `count` stripes across u: in each period the first `width` fraction is `b`, the rest
+    /// `a`. Along a segment they are rings at equal steps of arc length.
+    Stripes {
+        /// Number of periods on [0, 1).
+        count: Positive,
+        /// Fraction of a period in colour `b` (default 0.5).
+        #[serde(default = "half")]
+        width: Finite,
+        /// Background colour.
+        a: Color,
+        /// Stripe colour.
+        b: Color,
+    },
+    /// Like [`Texture::Stripes`] but across v (along a segment: lines along its length).
+    Bands {
+        /// Number of periods on [0, 1).
+        count: Positive,
+        /// Fraction of a period in colour `b` (default 0.5).
+        #[serde(default = "half")]
+        width: Finite,
+        /// Background colour.
+        a: Color,
+        /// Band colour.
+        b: Color,
+    },
+    /// A checkerboard of `u` × `v` cells (`a` in the cell at the origin).
+    Checker {
+        /// Cells along u.
+        u: Positive,
+        /// Cells along v.
+        v: Positive,
+        /// First colour.
+        a: Color,
+        /// Second colour.
+        b: Color,
+    },
+    /// Round spots of colour `b` on `a`: one per cell of a `u` × `v` grid, centre jittered by
+    /// a hash of (seed, cell), radius `radius` cells.
+    Spots {
+        /// Cells along u (rounded to an integer ≥ 1 so the pattern stays periodic).
+        u: Positive,
+        /// Cells along v (likewise).
+        v: Positive,
+        /// Spot radius in cell units.
+        radius: Positive,
+        /// Seed of the jitter.
+        seed: u64,
+        /// Background colour.
+        a: Color,
+        /// Spot colour.
+        b: Color,
+    },
+    /// Periodic value noise: random values on a `u` × `v` lattice (hash of the seed), smooth
+    /// bilinear interpolation, `octaves` octaves of halving amplitude; mixes `a` (0) to `b` (1).
+    Noise {
+        /// Lattice cells along u (integer ≥ 1).
+        u: Positive,
+        /// Lattice cells along v (integer ≥ 1).
+        v: Positive,
+        /// Octaves, 1 to 8 (default 1).
+        #[serde(default = "one_octave")]
+        octaves: u32,
+        /// Seed.
+        seed: u64,
+        /// Colour at 0.
+        a: Color,
+        /// Colour at 1.
+        b: Color,
+    },
+    /// The channel-wise product of two textures (a pattern modulated by another).
+    Product(Box<Texture>, Box<Texture>),
+    /// A PNG or EXR image. In a scene file the path is relative to the scene file; the image
+    /// is read when the scene is loaded ([`Texture::image`] from Rust).
+    Image {
+        /// The file, as written.
+        path: String,
+        /// The decoded texels (filled by loading; not part of the scene text).
+        #[serde(skip)]
+        data: Option<Arc<ImageData>>,
+    },
+}
+
+fn fin(v: f64) -> Finite {
+    Finite::try_from(v).expect("finite constant")
+}
+fn half() -> Finite {
+    fin(0.5)
+}
+fn one_octave() -> u32 {
+    1
+}
+
+fn c3(c: &Color) -> Vec3A {
+    let [r, g, b] = c.get();
+    Vec3A::new(r as f32, g as f32, b as f32)
+}
+
+/// splitmix64 of a 64-bit key.
+fn mix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A uniform number in [0, 1) from (seed, i, j, k).
+fn hash01(seed: u64, i: i64, j: i64, k: u64) -> f32 {
+    let h = mix64(seed ^ mix64(i as u64 ^ mix64(j as u64 ^ mix64(k))));
+    (h >> 40) as f32 / (1u64 << 24) as f32
+}
+
+fn cells(v: Positive) -> i64 {
+    (v.get().round() as i64).clamp(1, 1 << 20)
+}
+
+fn wrap(x: f32) -> f32 {
+    let f = x - x.floor();
+    if f >= 1.0 { 0.0 } else { f }
+}
+
+impl Texture {
+    /// A solid colour.
+    pub fn solid(rgb: [f64; 3]) -> Texture {
+        Texture::Solid {
+            color: Color::try_from(rgb).expect("colour"),
+        }
+    }
+
+    /// `count` stripes across u, each half `b`.
+    pub fn stripes(count: f64, a: [f64; 3], b: [f64; 3]) -> Texture {
+        Texture::Stripes {
+            count: Positive::try_from(count).expect("stripe count"),
+            width: fin(0.5),
+            a: Color::try_from(a).expect("colour"),
+            b: Color::try_from(b).expect("colour"),
+        }
+    }
+
+    /// `count` bands across v, each half `b`.
+    pub fn bands(count: f64, a: [f64; 3], b: [f64; 3]) -> Texture {
+        Texture::Bands {
+            count: Positive::try_from(count).expect("band count"),
+            width: fin(0.5),
+            a: Color::try_from(a).expect("colour"),
+            b: Color::try_from(b).expect("colour"),
+        }
+    }
+
+    /// Reads a PNG or EXR file (by extension) into an image texture named `path`.
+    pub fn image(path: &Path) -> Result<Texture, TextureError> {
+        Ok(Texture::Image {
+            path: path.display().to_string(),
+            data: Some(Arc::new(load_image(path)?)),
+        })
+    }
+
+    /// Reads every image of this texture (and its parts) whose data is missing, resolving its
+    /// path against `base`.
+    pub fn load_images(&mut self, base: &Path) -> Result<(), TextureError> {
+        match self {
+            Texture::Image { path, data } => {
+                if data.is_none() {
+                    *data = Some(Arc::new(load_image(&base.join(&*path))?));
+                }
+                Ok(())
+            }
+            Texture::Product(a, b) => {
+                a.load_images(base)?;
+                b.load_images(base)
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Checks the rules the field types cannot hold (widths in [0, 1], octaves 1..=8, images
+    /// loaded).
+    pub fn check(&self) -> Result<(), Invalid> {
+        match self {
+            Texture::Stripes { width, .. } | Texture::Bands { width, .. } => {
+                if !(0.0..=1.0).contains(&width.get()) {
+                    return Err(Invalid(format!(
+                        "a stripe width is a fraction of the period in [0, 1], got {}",
+                        width.get()
+                    )));
+                }
+                Ok(())
+            }
+            Texture::Noise { octaves, .. } => {
+                if !(1..=8).contains(octaves) {
+                    return Err(Invalid(format!(
+                        "noise octaves must be 1 to 8, got {octaves}"
+                    )));
+                }
+                Ok(())
+            }
+            Texture::Product(a, b) => {
+                a.check()?;
+                b.check()
+            }
+            Texture::Image { path, data } => {
+                if data.is_none() {
+                    return Err(Invalid(format!(
+                        "image texture {path} is not loaded (load the scene with Scene::load or build it with Texture::image)"
+                    )));
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The colour at (u, v), both wrapped to [0, 1).
+    pub fn color(&self, uv: Vec2) -> Vec3A {
+        let (u, v) = (wrap(uv.x), wrap(uv.y));
+        match self {
+            Texture::Solid { color } => c3(color),
+            Texture::Stripes { count, width, a, b } => {
+                let s = wrap(u * count.get() as f32);
+                if s < width.get() as f32 { c3(b) } else { c3(a) }
+            }
+            Texture::Bands { count, width, a, b } => {
+                let s = wrap(v * count.get() as f32);
+                if s < width.get() as f32 { c3(b) } else { c3(a) }
+            }
+            Texture::Checker { u: nu, v: nv, a, b } => {
+                let i = (u * nu.get() as f32).floor() as i64;
+                let j = (v * nv.get() as f32).floor() as i64;
+                if (i + j) % 2 == 0 { c3(a) } else { c3(b) }
+            }
+            Texture::Spots {
+                u: nu,
+                v: nv,
+                radius,
+                seed,
+                a,
+                b,
+            } => {
+                let (nu, nv) = (cells(*nu), cells(*nv));
+                let (x, y) = (u * nu as f32, v * nv as f32);
+                let (ci, cj) = (x.floor() as i64, y.floor() as i64);
+                let r2 = (radius.get() as f32).powi(2);
+                for dj in -1..=1 {
+                    for di in -1..=1 {
+                        let (i, j) = (ci + di, cj + dj);
+                        let (wi, wj) = (i.rem_euclid(nu), j.rem_euclid(nv));
+                        let cx = i as f32 + hash01(*seed, wi, wj, 0);
+                        let cy = j as f32 + hash01(*seed, wi, wj, 1);
+                        if (x - cx).powi(2) + (y - cy).powi(2) < r2 {
+                            return c3(b);
+                        }
+                    }
+                }
+                c3(a)
+            }
+            Texture::Noise {
+                u: nu,
+                v: nv,
+                octaves,
+                seed,
+                a,
+                b,
+            } => {
+                let (mut amp, mut total, mut sum) = (1.0f32, 0.0f32, 0.0f32);
+                let (nu, nv) = (cells(*nu), cells(*nv));
+                for o in 0..(*octaves).clamp(1, 8) {
+                    let (mu, mv) = (nu << o, nv << o);
+                    let (x, y) = (u * mu as f32, v * mv as f32);
+                    let (i, j) = (x.floor() as i64, y.floor() as i64);
+                    let s = |t: f32| t * t * (3.0 - 2.0 * t);
+                    let (fx, fy) = (s(x - i as f32), s(y - j as f32));
+                    let at = |i: i64, j: i64| {
+                        hash01(*seed, i.rem_euclid(mu), j.rem_euclid(mv), 2 + o as u64)
+                    };
+                    let top = at(i, j) * (1.0 - fx) + at(i + 1, j) * fx;
+                    let bot = at(i, j + 1) * (1.0 - fx) + at(i + 1, j + 1) * fx;
+                    sum += amp * (top * (1.0 - fy) + bot * fy);
+                    total += amp;
+                    amp *= 0.5;
+                }
+                let t = sum / total;
+                c3(a) * (1.0 - t) + c3(b) * t
+            }
+            Texture::Product(a, b) => a.color(uv) * b.color(uv),
+            Texture::Image { data, .. } => match data {
+                Some(img) => img.bilinear(u, v),
+                None => Vec3A::splat(0.8),
+            },
+        }
+    }
+
+    /// A representative colour: the average over a 64 × 64 grid of texel centres.
+    pub fn mean(&self) -> Vec3A {
+        let mut s = Vec3A::ZERO;
+        for j in 0..64 {
+            for i in 0..64 {
+                s += self.color(Vec2::new((i as f32 + 0.5) / 64.0, (j as f32 + 0.5) / 64.0));
+            }
+        }
+        s / 4096.0
+    }
+}
+
+impl ImageData {
+    /// Bilinear sample with wrap at (u, v) ∈ [0, 1)².
+    pub fn bilinear(&self, u: f32, v: f32) -> Vec3A {
+        let (w, h) = (self.width as i64, self.height as i64);
+        let x = u * w as f32 - 0.5;
+        let y = v * h as f32 - 0.5;
+        let (i, j) = (x.floor() as i64, y.floor() as i64);
+        let (fx, fy) = (x - i as f32, y - j as f32);
+        let at = |i: i64, j: i64| {
+            let t = self.texels[(j.rem_euclid(h) * w + i.rem_euclid(w)) as usize];
+            Vec3A::new(t[0], t[1], t[2])
+        };
+        let top = at(i, j) * (1.0 - fx) + at(i + 1, j) * fx;
+        let bot = at(i, j + 1) * (1.0 - fx) + at(i + 1, j + 1) * fx;
+        top * (1.0 - fy) + bot * fy
+    }
+}
+
+fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Reads a PNG (sRGB, decoded to linear) or an OpenEXR (linear RGB, clamped to [0, 1]) by the
+/// file's extension.
+pub fn load_image(path: &Path) -> Result<ImageData, TextureError> {
+    let err = |message: String| TextureError {
+        path: path.display().to_string(),
+        message,
+    };
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    let img = match ext.as_deref() {
+        Some("png") => {
+            let file = std::fs::File::open(path).map_err(|e| err(format!("cannot read: {e}")))?;
+            let mut dec = png::Decoder::new(std::io::BufReader::new(file));
+            dec.set_transformations(png::Transformations::normalize_to_color8());
+            let mut reader = dec
+                .read_info()
+                .map_err(|e| err(format!("not a readable PNG: {e}")))?;
+            let (w, h) = (reader.info().width, reader.info().height);
+            if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+                return Err(err(format!(
+                    "the image is {w}x{h}; sides must be 1 to {MAX_IMAGE_SIDE}"
+                )));
+            }
+            let mut buf = vec![0u8; reader.output_buffer_size()];
+            let info = reader
+                .next_frame(&mut buf)
+                .map_err(|e| err(format!("not a readable PNG: {e}")))?;
+            let ch = match info.color_type {
+                png::ColorType::Grayscale => 1,
+                png::ColorType::GrayscaleAlpha => 2,
+                png::ColorType::Rgb => 3,
+                png::ColorType::Rgba => 4,
+                png::ColorType::Indexed => {
+                    return Err(err("unsupported indexed PNG".into()));
+                }
+            };
+            let lut: Vec<f32> = (0..256).map(|i| srgb_to_linear(i as f32 / 255.0)).collect();
+            let texels = buf[..info.buffer_size()]
+                .chunks_exact(ch)
+                .map(|p| {
+                    if ch < 3 {
+                        [lut[p[0] as usize]; 3]
+                    } else {
+                        [lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize]]
+                    }
+                })
+                .collect::<Vec<_>>();
+            ImageData {
+                width: w,
+                height: h,
+                texels,
+            }
+        }
+        Some("exr") => {
+            use exr::prelude::*;
+            let image = read_first_rgba_layer_from_file(
+                path,
+                |res: Vec2<usize>, _| (res.width(), vec![[0.0f32; 3]; res.width() * res.height()]),
+                |px: &mut (usize, Vec<[f32; 3]>),
+                 pos: Vec2<usize>,
+                 (r, g, b, _a): (f32, f32, f32, f32)| {
+                    let w = px.0;
+                    let t = |c: f32| {
+                        if c.is_finite() {
+                            c.clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        }
+                    };
+                    px.1[pos.y() * w + pos.x()] = [t(r), t(g), t(b)];
+                },
+            )
+            .map_err(|e| err(format!("not a readable OpenEXR: {e}")))?;
+            let size = image.layer_data.size;
+            let (w, h) = (size.width() as u32, size.height() as u32);
+            if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+                return Err(err(format!(
+                    "the image is {w}x{h}; sides must be 1 to {MAX_IMAGE_SIDE}"
+                )));
+            }
+            ImageData {
+                width: w,
+                height: h,
+                texels: image.layer_data.channel_data.pixels.1,
+            }
+        }
+        _ => {
+            return Err(err(
+                "unknown image type (expected a .png or .exr file)".into()
+            ));
+        }
+    };
+    Ok(img)
+}
+
+/// The support surface of a gradient-interpolated texture and its parameterisation, in the
+/// texture node's frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Support {
+    /// A skeleton, parameterised by its closest point as for a primitive (module doc).
+    Skeleton(Skeleton),
+    /// The helico-spiral of the chapter's §10.2 in the chapter frame (axis y, apex at the
+    /// origin): C(θ) = (R cos θ, R cot β, −R sin θ), R = R₀ρ^(θ/360°). The closest curve point
+    /// C(θ*) with θ* ∈ [`from`, `to`] gives u = θ*/360° (turns) and v = the angle around the
+    /// generating curve / 2π, measured in the plane of the axis from the outward radial
+    /// direction toward +y.
+    HelicoSpiral {
+        /// β in degrees, in (0, 90).
+        beta: Finite,
+        /// ρ > 1, the growth of the radius per turn.
+        rho: Positive,
+        /// R₀ > 0.
+        r0: Positive,
+        /// The smallest θ considered, degrees (default 0).
+        #[serde(default = "zero")]
+        from: Finite,
+        /// The largest θ considered, degrees (default 3600).
+        #[serde(default = "ten_turns")]
+        to: Finite,
+    },
+}
+
+fn zero() -> Finite {
+    fin(0.0)
+}
+fn ten_turns() -> Finite {
+    fin(3600.0)
+}
+
+impl Support {
+    /// The helico-spiral support with θ ∈ [0°, 3600°].
+    pub fn helico_spiral(beta: f64, rho: f64, r0: f64) -> Support {
+        Support::HelicoSpiral {
+            beta: Finite::try_from(beta).expect("beta"),
+            rho: Positive::try_from(rho).expect("rho"),
+            r0: Positive::try_from(r0).expect("r0"),
+            from: fin(0.0),
+            to: fin(3600.0),
+        }
+    }
+
+    /// Checks the rules the field types cannot hold.
+    pub fn check(&self) -> Result<(), Invalid> {
+        if let Support::HelicoSpiral {
+            beta,
+            rho,
+            from,
+            to,
+            ..
+        } = self
+        {
+            if !(beta.get() > 0.0 && beta.get() < 90.0) {
+                return Err(Invalid(format!(
+                    "a helico-spiral's beta must be in (0, 90) degrees, got {}",
+                    beta.get()
+                )));
+            }
+            if rho.get() <= 1.0 {
+                return Err(Invalid(format!(
+                    "a helico-spiral's rho must be > 1, got {}",
+                    rho.get()
+                )));
+            }
+            if from.get() >= to.get() || to.get() - from.get() > 36000.0 {
+                return Err(Invalid(format!(
+                    "a helico-spiral's range must have from < to within 100 turns, got [{}, {}]",
+                    from.get(),
+                    to.get()
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A compiled support.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum SupportShape {
+    Shape(Shape),
+    Spiral {
+        beta: f64,
+        ln_rho: f64,
+        r0: f64,
+        from: f64,
+        to: f64,
+    },
+}
+
+impl SupportShape {
+    pub(crate) fn uv(&self, p: Vec3A) -> Vec2 {
+        match self {
+            SupportShape::Shape(s) => shape_uv(s, p),
+            SupportShape::Spiral {
+                beta,
+                ln_rho,
+                r0,
+                from,
+                to,
+            } => spiral_uv(*beta, *ln_rho, *r0, *from, *to, p),
+        }
+    }
+}
+
+fn spiral_uv(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64, p: Vec3A) -> Vec2 {
+    let q = glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
+    let cot = 1.0 / beta.to_radians().tan();
+    let c = |th: f64| {
+        let r = r0 * (ln_rho * th / 360.0).exp();
+        let t = th.to_radians();
+        glam::DVec3::new(r * t.cos(), r * cot, -r * t.sin())
+    };
+    let d2 = |th: f64| (q - c(th)).length_squared();
+    // Candidates at the point's azimuth, one per turn; the nearest, then refined.
+    let phi = (-q.z).atan2(q.x).to_degrees();
+    let k0 = ((from - phi) / 360.0).ceil() as i64;
+    let k1 = ((to - phi) / 360.0).floor() as i64;
+    let mut best = (f64::INFINITY, from);
+    for k in k0..=k1.max(k0) {
+        let th = (phi + 360.0 * k as f64).clamp(from, to);
+        let d = d2(th);
+        if d < best.0 {
+            best = (d, th);
+        }
+    }
+    for th in [from, to] {
+        let d = d2(th);
+        if d < best.0 {
+            best = (d, th);
+        }
+    }
+    // Golden-section refinement over ±60° around the best candidate.
+    let (mut lo, mut hi) = ((best.1 - 60.0).max(from), (best.1 + 60.0).min(to));
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+    let (mut f1, mut f2) = (d2(x1), d2(x2));
+    for _ in 0..48 {
+        if f1 < f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - g * (hi - lo);
+            f1 = d2(x1);
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + g * (hi - lo);
+            f2 = d2(x2);
+        }
+    }
+    let th = 0.5 * (lo + hi);
+    let w = q - c(th);
+    let t = th.to_radians();
+    let radial = glam::DVec3::new(t.cos(), 0.0, -t.sin());
+    let a = w.y.atan2(w.dot(radial)) / std::f64::consts::TAU;
+    Vec2::new((th / 360.0) as f32, wrap(a as f32))
+}
+
+/// The unit angle in [0, 1) of `w` around unit direction `d` (frame of the module doc).
+pub(crate) fn angle_around(d: Vec3A, w: Vec3A) -> f32 {
+    let a = d.abs();
+    let t = if a.x <= a.y && a.x <= a.z {
+        Vec3A::X
+    } else if a.y <= a.z {
+        Vec3A::Y
+    } else {
+        Vec3A::Z
+    };
+    let e1 = (t - d * t.dot(d)).normalize();
+    let e2 = d.cross(e1);
+    wrap(w.dot(e2).atan2(w.dot(e1)) / std::f32::consts::TAU)
+}
+
+/// The texture coordinates of local point `p` on skeleton `shape` (module doc).
+pub(crate) fn shape_uv(shape: &Shape, p: Vec3A) -> Vec2 {
+    use std::f32::consts::{PI, TAU};
+    match *shape {
+        Shape::Point { c } => {
+            let w = p - c;
+            let l = w.length();
+            let polar = if l > 0.0 {
+                (w.y / l).clamp(-1.0, 1.0).acos() / PI
+            } else {
+                0.0
+            };
+            Vec2::new(wrap(w.z.atan2(w.x) / TAU), polar)
+        }
+        Shape::Segment { a, ab, inv_len2 } => {
+            let t = ((p - a).dot(ab) * inv_len2).clamp(0.0, 1.0);
+            let l2 = ab.length_squared();
+            let v = if l2 > 0.0 {
+                angle_around(ab / l2.sqrt(), p - a)
+            } else {
+                0.0
+            };
+            Vec2::new(t, v)
+        }
+        Shape::RoundCone { a, axis, h, .. } => {
+            let t = if h > 0.0 {
+                ((p - a).dot(axis) / h).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            Vec2::new(t, angle_around(axis, p - a))
+        }
+        Shape::Cone { base, axis, h, .. } => Vec2::new(
+            ((p - base).dot(axis) / h).clamp(0.0, 1.0),
+            angle_around(axis, p - base),
+        ),
+        Shape::Circle { c, n, rho } => {
+            let w = p - c;
+            let planar = w - n * w.dot(n);
+            let l = planar.length();
+            let er = if l > 0.0 {
+                planar / l
+            } else {
+                let a = n.abs();
+                let t = if a.x <= a.y && a.x <= a.z {
+                    Vec3A::X
+                } else if a.y <= a.z {
+                    Vec3A::Y
+                } else {
+                    Vec3A::Z
+                };
+                (t - n * t.dot(n)).normalize()
+            };
+            let tube = w - er * rho;
+            Vec2::new(
+                angle_around(n, w),
+                wrap(tube.dot(n).atan2(tube.dot(er)) / TAU),
+            )
+        }
+        Shape::Disc { c, n, rho } => {
+            let w = p - c;
+            let planar = w - n * w.dot(n);
+            Vec2::new((planar.length() / rho).clamp(0.0, 1.0), angle_around(n, w))
+        }
+    }
+}
+
+/// Which texture node colours a compiled primitive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TexRef {
+    /// A field-interpolated node (its index among the model's texture nodes).
+    Field(u32),
+    /// A gradient-interpolated node (its index among the model's gradient-texture nodes).
+    Gradient(u32),
+}
+
+/// A texture with its coordinate scale and offset, as compiled.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Mapped {
+    pub texture: Texture,
+    pub repeat: Vec2,
+    pub offset: Vec2,
+    /// [`Texture::mean`].
+    pub mean: Vec3A,
+}
+
+impl Mapped {
+    pub(crate) fn new(texture: &Texture, repeat: Uv, offset: Uv) -> Mapped {
+        let v = |u: Uv| Vec2::new(u.0[0] as f32, u.0[1] as f32);
+        Mapped {
+            texture: texture.clone(),
+            repeat: v(repeat),
+            offset: v(offset),
+            mean: texture.mean(),
+        }
+    }
+
+    #[inline]
+    pub(crate) fn color(&self, uv: Vec2) -> Vec3A {
+        self.texture.color(uv * self.repeat + self.offset)
+    }
+}
+
+/// The four default shell textures, in the roles of the chapter's Fig 10.12.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShellTextures {
+    /// The main body whorl (gradient-interpolated on the whorl sections, with a
+    /// [`Support::HelicoSpiral`]): cream with brown spiral cords along the growth direction
+    /// (bands in the angle around the generating curve), mottled by noise.
+    pub body: Texture,
+    /// The spines of the varices (field-interpolated on their segments or cones): cream at
+    /// the base darkening to brown rings toward the tip (stripes along the spine).
+    pub varix_spines: Texture,
+    /// The axial canal spines (field-interpolated): pale, with thin brown rings.
+    pub canal_spines: Texture,
+    /// The bumps (field-interpolated on their points): cream with brown spots.
+    pub bumps: Texture,
+}
+
+const CREAM: [f64; 3] = [0.80, 0.68, 0.52];
+const BROWN: [f64; 3] = [0.30, 0.14, 0.06];
+const PALE: [f64; 3] = [0.90, 0.84, 0.74];
+
+/// The default shell textures (procedural; see [`ShellTextures`]).
+pub fn shell_textures() -> ShellTextures {
+    let col = |c: [f64; 3]| Color::try_from(c).expect("colour");
+    let p = |v: f64| Positive::try_from(v).expect("positive");
+    ShellTextures {
+        body: Texture::Product(
+            Box::new(Texture::Bands {
+                count: p(14.0),
+                width: fin(0.35),
+                a: col(CREAM),
+                b: col(BROWN),
+            }),
+            Box::new(Texture::Noise {
+                u: p(8.0),
+                v: p(4.0),
+                octaves: 3,
+                seed: 10_12,
+                a: col([0.75, 0.75, 0.75]),
+                b: col([1.0, 1.0, 1.0]),
+            }),
+        ),
+        varix_spines: Texture::Stripes {
+            count: p(3.0),
+            width: fin(0.4),
+            a: col(CREAM),
+            b: col(BROWN),
+        },
+        canal_spines: Texture::Stripes {
+            count: p(5.0),
+            width: fin(0.2),
+            a: col(PALE),
+            b: col(BROWN),
+        },
+        bumps: Texture::Spots {
+            u: p(6.0),
+            v: p(3.0),
+            radius: p(0.3),
+            seed: 10_12_4,
+            a: col(CREAM),
+            b: col(BROWN),
+        },
+    }
+}
