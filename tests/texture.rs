@@ -673,3 +673,17 @@ fn texture_scenes_round_trip() {
     .to_string();
     assert!(e.contains("width"), "{e}");
 }
+
+#[test]
+fn the_shipped_texture_scenes_load() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("volumes");
+    for name in ["textured-blend", "textured-whorl", "textured-image"] {
+        let path = dir.join(format!("{name}.ron"));
+        let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let model = Model::compile(&scene.root).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(model.primitive_count() > 0);
+    }
+    // The shipped image is small.
+    let png = dir.join("textures/shell-bands.png");
+    assert!(std::fs::metadata(&png).unwrap().len() <= 50_000);
+}
