@@ -687,3 +687,26 @@ fn the_shipped_texture_scenes_load() {
     let png = dir.join("textures/shell-bands.png");
     assert!(std::fs::metadata(&png).unwrap().len() <= 50_000);
 }
+
+#[test]
+fn textured_colours_are_the_same_at_one_and_two_threads() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("volumes/textured-whorl.ron");
+    let scene = Scene::load(&path).unwrap();
+    let model = Model::compile(&scene.root).unwrap();
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| level_set(&model, 96))
+    };
+    let (a, b) = (run(1), run(2));
+    let ca: Vec<_> = a.color.active_voxels().collect();
+    let cb: Vec<_> = b.color.active_voxels().collect();
+    assert!(ca.len() > 10_000);
+    assert_eq!(ca.len(), cb.len());
+    for ((ia, va), (ib, vb)) in ca.iter().zip(&cb) {
+        assert_eq!(ia, ib);
+        assert_eq!(va.map(f32::to_bits), vb.map(f32::to_bits), "colour at {ia}");
+    }
+}

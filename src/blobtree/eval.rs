@@ -601,7 +601,7 @@ fn gradient_colors(
                     active[i] = false;
                     continue;
                 }
-                if f <= 0.0 || f >= SUPPORT_LEVEL || !(gl > 0.0) || !gl.is_finite() {
+                if f <= 0.0 || f >= SUPPORT_LEVEL || !gl.is_finite() || gl <= 0.0 {
                     active[i] = false;
                     continue;
                 }
