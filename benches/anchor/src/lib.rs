@@ -1,0 +1,387 @@
+//! The Fidget anchor benchmark of Whorl (issue 11, "Anchor benchmarks"): the `helix-N`
+//! model meshed by Fidget (interval octree + manifold dual contouring, JIT evaluation)
+//! and by Whorl (adaptive narrow-band sampling + marching cubes) at the same voxel size and
+//! thread count.
+//!
+//! The Fidget expression is built from Whorl's *compiled* model, so both evaluate the same
+//! function: for each compiled primitive (a point c with 1/R²),
+//! `f = 0.5 − Σ_i max(0, 1 − |p − c_i|²/R_i²)³`, negative inside (Fidget's convention),
+//! where Whorl's field is `Σ_i g(|p − c_i|²/R_i²)` with the Wyvill g(q) = (1 − q)³ for q < 1
+//! and the surface at 0.5. [`check_agreement`] evaluates both at random points.
+//!
+//! This crate is not a member of the root workspace (the root's `exclude` lists it), so
+//! `cargo test --workspace` never builds Fidget.
+
+#![warn(missing_docs)]
+
+use std::time::Instant;
+
+use anyhow::{Context as _, Result, anyhow, bail, ensure};
+use fidget::context::{Context, Node};
+use fidget::jit::JitShape;
+use fidget::mesh::{Octree, Settings};
+use fidget::render::ThreadPool;
+use fidget::shape::{BoundShape, EzShape};
+use glam::{Affine3A, Vec3A};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use whorl::blobtree::{Falloff, Model, Shape};
+use whorl::level_set::{NarrowBandOptions, narrow_band};
+use whorl::mesh::{self, MeshOptions};
+use whorl::sample::{DEFAULT_BAND, SampleOptions, sample};
+
+/// One point primitive of the compiled helix: its centre (world) and 1/R².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ball {
+    /// The centre, in world coordinates.
+    pub center: [f32; 3],
+    /// 1/R², R the Wyvill radius of influence (R = visible radius / u_iso).
+    pub inv_r2: f32,
+}
+
+/// Whorl's compiled `helix-n`.
+pub fn whorl_helix(n: usize) -> Result<Model> {
+    let name = format!("helix-{n}");
+    let node = whorl::models::builtin(&name)?;
+    Ok(Model::compile(&node)?)
+}
+
+/// The balls of a compiled model made only of untransformed, unit-strength Wyvill point
+/// primitives summed at the root (what `helix-N` is); an error for any other model.
+pub fn balls(model: &Model) -> Result<Vec<Ball>> {
+    ensure!(
+        model.spaces().len() == 1,
+        "the model has warps; the anchor takes point primitives only"
+    );
+    model
+        .prims()
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let Shape::Point { c } = p.shape else {
+                bail!("primitive {i} is not a point");
+            };
+            ensure!(
+                p.falloff == Falloff::Wyvill,
+                "primitive {i} does not use the Wyvill fall-off"
+            );
+            ensure!(
+                p.strength == 1.0,
+                "primitive {i} has strength {}",
+                p.strength
+            );
+            ensure!(
+                p.to_local == Affine3A::IDENTITY,
+                "primitive {i} carries a transform"
+            );
+            Ok(Ball {
+                center: c.to_array(),
+                inv_r2: p.inv_r2,
+            })
+        })
+        .collect()
+}
+
+/// The Fidget expression `0.5 − Σ max(0, 1 − |p − c|²/R²)³` of `balls` in `ctx`; the sum is
+/// a balanced tree (depth log₂ n) rather than a chain.
+pub fn fidget_expression(ctx: &mut Context, balls: &[Ball]) -> Result<Node> {
+    ensure!(!balls.is_empty(), "the model has no primitive");
+    let (x, y, z) = (ctx.x(), ctx.y(), ctx.z());
+    let mut terms = Vec::with_capacity(balls.len());
+    for b in balls {
+        let dx = ctx.sub(x, b.center[0])?;
+        let dy = ctx.sub(y, b.center[1])?;
+        let dz = ctx.sub(z, b.center[2])?;
+        let (dx2, dy2, dz2) = (ctx.square(dx)?, ctx.square(dy)?, ctx.square(dz)?);
+        let d2 = ctx.add(dx2, dy2)?;
+        let d2 = ctx.add(d2, dz2)?;
+        let q = ctx.mul(d2, b.inv_r2)?;
+        let one_minus_q = ctx.sub(1.0f32, q)?;
+        let t = ctx.max(one_minus_q, 0.0f32)?;
+        let t2 = ctx.square(t)?;
+        terms.push(ctx.mul(t2, t)?);
+    }
+    while terms.len() > 1 {
+        let mut next = Vec::with_capacity(terms.len().div_ceil(2));
+        for pair in terms.chunks(2) {
+            next.push(match pair {
+                [a, b] => ctx.add(*a, *b)?,
+                [a] => *a,
+                _ => unreachable!("chunks(2) yields one or two"),
+            });
+        }
+        terms = next;
+    }
+    Ok(ctx.sub(0.5f32, terms[0])?)
+}
+
+/// The JIT-compiled Fidget shape of `balls`.
+pub fn fidget_shape(balls: &[Ball]) -> Result<JitShape> {
+    let mut ctx = Context::new();
+    let root = fidget_expression(&mut ctx, balls)?;
+    JitShape::new(&ctx, root).map_err(|e| anyhow!("Fidget rejected the expression: {e}"))
+}
+
+/// How far Whorl's and Fidget's functions are apart at `count` random points (seeded, so
+/// the same every run): half uniform in [−1, 1]³, half within the radius of influence of a
+/// random primitive (where the field is non-zero and the surface lies).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Agreement {
+    /// Points evaluated.
+    pub points: usize,
+    /// Of them, points where Whorl's field is non-zero.
+    pub nonzero: usize,
+    /// max |(0.5 − f_whorl) − f_fidget|.
+    pub max_abs_diff: f64,
+}
+
+/// Evaluates Whorl's `model` and Fidget's `shape` at `count` random points (see [`Agreement`]).
+pub fn check_agreement(
+    model: &Model,
+    balls: &[Ball],
+    shape: &JitShape,
+    count: usize,
+) -> Result<Agreement> {
+    ensure!(!balls.is_empty(), "the model has no primitive");
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let (mut xs, mut ys, mut zs) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..count {
+        let p = if i % 2 == 0 {
+            [
+                rng.random_range(-1.0f32..1.0),
+                rng.random_range(-1.0f32..1.0),
+                rng.random_range(-1.0f32..1.0),
+            ]
+        } else {
+            let b = balls[rng.random_range(0..balls.len())];
+            let r = 1.0 / b.inv_r2.sqrt();
+            let mut o = || rng.random_range(-r..r);
+            let o = [o(), o(), o()];
+            [b.center[0] + o[0], b.center[1] + o[1], b.center[2] + o[2]]
+        };
+        xs.push(p[0]);
+        ys.push(p[1]);
+        zs.push(p[2]);
+    }
+    let tape = shape.ez_float_slice_tape();
+    let mut eval = JitShape::new_float_slice_eval();
+    let mut fid = Vec::with_capacity(count);
+    for ((x, y), z) in xs.chunks(256).zip(ys.chunks(256)).zip(zs.chunks(256)) {
+        let out = eval
+            .eval(&tape, x, y, z)
+            .map_err(|e| anyhow!("Fidget evaluation failed: {e}"))?;
+        fid.extend_from_slice(out);
+    }
+    let mut a = Agreement {
+        points: count,
+        nonzero: 0,
+        max_abs_diff: 0.0,
+    };
+    for i in 0..count {
+        let w = model.field(Vec3A::new(xs[i], ys[i], zs[i]));
+        if w > 0.0 {
+            a.nonzero += 1;
+        }
+        let d = ((0.5 - w as f64) - fid[i] as f64).abs();
+        a.max_abs_diff = a.max_abs_diff.max(d);
+    }
+    Ok(a)
+}
+
+/// A mesh summary: triangle and vertex counts, enclosed signed volume and area (f64).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MeshStats {
+    /// Triangles.
+    pub triangles: usize,
+    /// Vertices.
+    pub vertices: usize,
+    /// Signed volume by the divergence theorem (positive for outward winding).
+    pub volume: f64,
+    /// Total area.
+    pub area: f64,
+}
+
+fn stats(tris: impl Iterator<Item = [[f64; 3]; 3]>, vertices: usize) -> MeshStats {
+    let mut s = MeshStats {
+        vertices,
+        ..MeshStats::default()
+    };
+    for [a, b, c] in tris {
+        s.triangles += 1;
+        let cross = |u: [f64; 3], v: [f64; 3]| {
+            [
+                u[1] * v[2] - u[2] * v[1],
+                u[2] * v[0] - u[0] * v[2],
+                u[0] * v[1] - u[1] * v[0],
+            ]
+        };
+        let bc = cross(b, c);
+        s.volume += (a[0] * bc[0] + a[1] * bc[1] + a[2] * bc[2]) / 6.0;
+        let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+        let n = cross(e1, e2);
+        s.area += 0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    }
+    s
+}
+
+/// The statistics of a Fidget mesh.
+pub fn fidget_stats(m: &fidget::mesh::Mesh) -> MeshStats {
+    let p = |i: usize| {
+        let v = &m.vertices[i];
+        [f64::from(v.x), f64::from(v.y), f64::from(v.z)]
+    };
+    stats(
+        m.triangles.iter().map(|t| [p(t[0]), p(t[1]), p(t[2])]),
+        m.vertices.len(),
+    )
+}
+
+/// The statistics of a Whorl mesh.
+pub fn whorl_stats(m: &whorl::mesh::Mesh) -> MeshStats {
+    let p = |i: u32| m.positions[i as usize].map(f64::from);
+    stats(
+        m.triangles.iter().map(|t| [p(t[0]), p(t[1]), p(t[2])]),
+        m.vertex_count(),
+    )
+}
+
+/// CPU seconds (user + system, all threads) used by this process so far.
+pub fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage only writes the struct it is given.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return f64::NAN;
+    }
+    let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    s(u.ru_utime) + s(u.ru_stime)
+}
+
+/// A rayon pool of `threads` threads.
+pub fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    ensure!(threads >= 1, "the thread count must be at least 1");
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the thread pool")
+}
+
+/// One Fidget run: `Octree::build` at `depth` on [−1, 1]³ in `pool`, then `walk_dual`.
+/// Returns the seconds of both together and the mesh.
+pub fn fidget_run(
+    shape: &BoundShape<'_, fidget::jit::JitFunction, f32>,
+    depth: u8,
+    pool: &ThreadPool,
+) -> Result<(f64, fidget::mesh::Mesh)> {
+    let settings = Settings {
+        depth,
+        threads: Some(pool),
+        ..Default::default()
+    };
+    let t = Instant::now();
+    let octree = Octree::build(shape, &settings).ok_or_else(|| anyhow!("Fidget was cancelled"))?;
+    let mesh = octree.walk_dual();
+    Ok((t.elapsed().as_secs_f64(), mesh))
+}
+
+/// One Whorl run in `pool`: `sample` + `narrow_band` (band [`DEFAULT_BAND`] voxels) at voxel
+/// size `h`, then `mesh::extract` (positions and normals, adaptivity 0). Returns the seconds
+/// of sampling + band, the seconds of meshing, and the mesh.
+pub fn whorl_run(
+    model: &Model,
+    h: f64,
+    pool: &rayon::ThreadPool,
+) -> Result<(f64, f64, whorl::mesh::Mesh)> {
+    let opts = SampleOptions::new(h, DEFAULT_BAND)?;
+    pool.install(|| -> Result<(f64, f64, whorl::mesh::Mesh)> {
+        let t = Instant::now();
+        let ls = narrow_band(sample(model, &opts)?, &NarrowBandOptions::default());
+        let t_band = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let m = mesh::extract(&ls.surface, ls.voxel_size, &MeshOptions::default());
+        Ok((t_band, t.elapsed().as_secs_f64(), m))
+    })
+}
+
+/// One row of the table: the best of the runs of each side at one depth.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// Fidget octree depth.
+    pub depth: u8,
+    /// Voxel size 2/2^depth.
+    pub voxel_size: f64,
+    /// Best Fidget `Octree::build` + `walk_dual` seconds.
+    pub fidget_s: f64,
+    /// Least CPU seconds (all threads) of a Fidget run.
+    pub fidget_cpu_s: f64,
+    /// Fidget mesh.
+    pub fidget: MeshStats,
+    /// Best Whorl sample + narrow band seconds.
+    pub whorl_band_s: f64,
+    /// Best Whorl meshing seconds.
+    pub whorl_mesh_s: f64,
+    /// Best Whorl total (per run sum, best over runs).
+    pub whorl_total_s: f64,
+    /// Least CPU seconds (all threads) of a Whorl run (sample + band + mesh).
+    pub whorl_cpu_s: f64,
+    /// Whorl mesh.
+    pub whorl: MeshStats,
+}
+
+impl Row {
+    /// Fidget time over Whorl time (> 1: Whorl is faster).
+    pub fn ratio(&self) -> f64 {
+        self.fidget_s / self.whorl_total_s
+    }
+
+    /// Fidget CPU time over Whorl CPU time: the ratio less sensitive to other load.
+    pub fn cpu_ratio(&self) -> f64 {
+        self.fidget_cpu_s / self.whorl_cpu_s
+    }
+}
+
+/// Measures one depth: `runs` runs of each side, best time of each.
+pub fn measure(
+    model: &Model,
+    shape: &BoundShape<'_, fidget::jit::JitFunction, f32>,
+    depth: u8,
+    threads: usize,
+    runs: usize,
+) -> Result<Row> {
+    ensure!(runs >= 1, "the number of runs must be at least 1");
+    ensure!(
+        (1..=12).contains(&depth),
+        "the depth must be within [1, 12], got {depth}"
+    );
+    let h = 2.0 / f64::from(1u32 << depth);
+    let fpool = ThreadPool::Custom(pool(threads)?);
+    let wpool = pool(threads)?;
+    let mut row = Row {
+        depth,
+        voxel_size: h,
+        fidget_s: f64::INFINITY,
+        fidget_cpu_s: f64::INFINITY,
+        fidget: MeshStats::default(),
+        whorl_band_s: f64::INFINITY,
+        whorl_mesh_s: f64::INFINITY,
+        whorl_total_s: f64::INFINITY,
+        whorl_cpu_s: f64::INFINITY,
+        whorl: MeshStats::default(),
+    };
+    for _ in 0..runs {
+        let c = cpu_seconds();
+        let (t, m) = fidget_run(shape, depth, &fpool)?;
+        row.fidget_cpu_s = row.fidget_cpu_s.min(cpu_seconds() - c);
+        row.fidget_s = row.fidget_s.min(t);
+        row.fidget = fidget_stats(&m);
+        drop(m);
+        let c = cpu_seconds();
+        let (tb, tm, m) = whorl_run(model, h, &wpool)?;
+        row.whorl_cpu_s = row.whorl_cpu_s.min(cpu_seconds() - c);
+        row.whorl_band_s = row.whorl_band_s.min(tb);
+        row.whorl_mesh_s = row.whorl_mesh_s.min(tm);
+        row.whorl_total_s = row.whorl_total_s.min(tb + tm);
+        row.whorl = whorl_stats(&m);
+    }
+    Ok(row)
+}
