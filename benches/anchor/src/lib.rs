@@ -284,22 +284,44 @@ pub fn fidget_run(
     Ok((t.elapsed().as_secs_f64(), mesh))
 }
 
+/// The seconds of one Whorl run, per step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WhorlTimes {
+    /// `sample::sample`.
+    pub sample_s: f64,
+    /// `level_set::narrow_band`.
+    pub band_s: f64,
+    /// `mesh::extract`.
+    pub mesh_s: f64,
+}
+
 /// One Whorl run in `pool`: `sample` + `narrow_band` (band [`DEFAULT_BAND`] voxels) at voxel
 /// size `h`, then `mesh::extract` (positions and normals, adaptivity 0). Returns the seconds
-/// of sampling + band, the seconds of meshing, and the mesh.
+/// of each step and the mesh.
 pub fn whorl_run(
     model: &Model,
     h: f64,
     pool: &rayon::ThreadPool,
-) -> Result<(f64, f64, whorl::mesh::Mesh)> {
+) -> Result<(WhorlTimes, whorl::mesh::Mesh)> {
     let opts = SampleOptions::new(h, DEFAULT_BAND)?;
-    pool.install(|| -> Result<(f64, f64, whorl::mesh::Mesh)> {
+    pool.install(|| -> Result<(WhorlTimes, whorl::mesh::Mesh)> {
         let t = Instant::now();
-        let ls = narrow_band(sample(model, &opts)?, &NarrowBandOptions::default());
-        let t_band = t.elapsed().as_secs_f64();
+        let sampled = sample(model, &opts)?;
+        let sample_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let ls = narrow_band(sampled, &NarrowBandOptions::default());
+        let band_s = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let m = mesh::extract(&ls.surface, ls.voxel_size, &MeshOptions::default());
-        Ok((t_band, t.elapsed().as_secs_f64(), m))
+        let mesh_s = t.elapsed().as_secs_f64();
+        Ok((
+            WhorlTimes {
+                sample_s,
+                band_s,
+                mesh_s,
+            },
+            m,
+        ))
     })
 }
 
@@ -318,6 +340,8 @@ pub struct Row {
     pub fidget: MeshStats,
     /// Best Whorl sample + narrow band seconds.
     pub whorl_band_s: f64,
+    /// Best Whorl `sample` seconds alone.
+    pub whorl_sample_only_s: f64,
     /// Best Whorl meshing seconds.
     pub whorl_mesh_s: f64,
     /// Best Whorl total (per run sum, best over runs).
@@ -363,6 +387,7 @@ pub fn measure(
         fidget_cpu_s: f64::INFINITY,
         fidget: MeshStats::default(),
         whorl_band_s: f64::INFINITY,
+        whorl_sample_only_s: f64::INFINITY,
         whorl_mesh_s: f64::INFINITY,
         whorl_total_s: f64::INFINITY,
         whorl_cpu_s: f64::INFINITY,
@@ -376,7 +401,9 @@ pub fn measure(
         row.fidget = fidget_stats(&m);
         drop(m);
         let c = cpu_seconds();
-        let (tb, tm, m) = whorl_run(model, h, &wpool)?;
+        let (wt, m) = whorl_run(model, h, &wpool)?;
+        let (tb, tm) = (wt.sample_s + wt.band_s, wt.mesh_s);
+        row.whorl_sample_only_s = row.whorl_sample_only_s.min(wt.sample_s);
         row.whorl_cpu_s = row.whorl_cpu_s.min(cpu_seconds() - c);
         row.whorl_band_s = row.whorl_band_s.min(tb);
         row.whorl_mesh_s = row.whorl_mesh_s.min(tm);

@@ -176,11 +176,12 @@ fn run(a: &Args) -> Result<()> {
     );
     for r in &rows {
         println!(
-            "  depth {}: volume {:.4}, area {:.4}, triangles {:.3}",
+            "  depth {}: volume {:.4}, area {:.4}, triangles {:.3}; Whorl's best sample alone {:.4} s",
             r.depth,
             r.fidget.volume / r.whorl.volume,
             r.fidget.area / r.whorl.area,
-            r.fidget.triangles as f64 / r.whorl.triangles as f64
+            r.fidget.triangles as f64 / r.whorl.triangles as f64,
+            r.whorl_sample_only_s
         );
     }
     if let Some(path) = &a.json {
@@ -199,6 +200,7 @@ fn run(a: &Args) -> Result<()> {
                 "fidget_s": r.fidget_s,
                 "fidget_mesh": stats(&r.fidget),
                 "whorl_sample_band_s": r.whorl_band_s,
+                "whorl_sample_only_s": r.whorl_sample_only_s,
                 "whorl_mesh_s": r.whorl_mesh_s,
                 "whorl_total_s": r.whorl_total_s,
                 "whorl_mesh": stats(&r.whorl),

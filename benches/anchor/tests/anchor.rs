@@ -38,7 +38,7 @@ fn both_meshes_of_one_ball_enclose_its_volume() {
     let fpool = fidget::render::ThreadPool::Custom(pool(2).unwrap());
     let (_, fm) = fidget_run(&shape, 9, &fpool).unwrap();
     let f = fidget_stats(&fm);
-    let (_, _, wm) = whorl_run(&model, 2.0 / 512.0, &pool(2).unwrap()).unwrap();
+    let (_, wm) = whorl_run(&model, 2.0 / 512.0, &pool(2).unwrap()).unwrap();
     let w = whorl_stats(&wm);
     for (who, v) in [("fidget", f.volume), ("whorl", w.volume)] {
         assert!(
