@@ -199,6 +199,10 @@ pub struct MeshStats {
     pub volume: f64,
     /// Total area.
     pub area: f64,
+    /// Mean first-order distance of (up to 4000) vertices to Whorl's surface, in voxels.
+    pub mean_distance: f64,
+    /// Largest such distance, in voxels.
+    pub max_distance: f64,
 }
 
 fn stats(tris: impl Iterator<Item = [[f64; 3]; 3]>, vertices: usize) -> MeshStats {
@@ -223,6 +227,43 @@ fn stats(tris: impl Iterator<Item = [[f64; 3]; 3]>, vertices: usize) -> MeshStat
         s.area += 0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
     }
     s
+}
+
+/// How far a mesh's vertices are from Whorl's surface f = 0.5, in voxels of size `h`: the
+/// first-order distance |f − 0.5| / |∇f| (central differences of Whorl's field, step h/8)
+/// at up to `max_points` vertices taken at an even stride. Returns (mean, max).
+pub fn surface_distance(
+    model: &Model,
+    vertices: &[[f32; 3]],
+    h: f64,
+    max_points: usize,
+) -> (f64, f64) {
+    if vertices.is_empty() || max_points == 0 {
+        return (0.0, 0.0);
+    }
+    let stride = vertices.len().div_ceil(max_points);
+    let e = (h / 8.0) as f32;
+    let f = |p: Vec3A| f64::from(model.field(p));
+    let (mut sum, mut max, mut n) = (0.0f64, 0.0f64, 0usize);
+    for v in vertices.iter().step_by(stride) {
+        let p = Vec3A::from_array(*v);
+        let g = |axis: Vec3A| (f(p + axis * e) - f(p - axis * e)) / (2.0 * f64::from(e));
+        let grad = (g(Vec3A::X).powi(2) + g(Vec3A::Y).powi(2) + g(Vec3A::Z).powi(2)).sqrt();
+        let d = if grad > 0.0 {
+            (f(p) - 0.5).abs() / grad / h
+        } else {
+            f64::INFINITY
+        };
+        sum += d;
+        max = max.max(d);
+        n += 1;
+    }
+    (sum / n as f64, max)
+}
+
+/// A Fidget mesh's vertices as arrays.
+pub fn fidget_vertices(m: &fidget::mesh::Mesh) -> Vec<[f32; 3]> {
+    m.vertices.iter().map(|v| [v.x, v.y, v.z]).collect()
 }
 
 /// The statistics of a Fidget mesh.
@@ -399,6 +440,8 @@ pub fn measure(
         row.fidget_cpu_s = row.fidget_cpu_s.min(cpu_seconds() - c);
         row.fidget_s = row.fidget_s.min(t);
         row.fidget = fidget_stats(&m);
+        (row.fidget.mean_distance, row.fidget.max_distance) =
+            surface_distance(model, &fidget_vertices(&m), h, 4000);
         drop(m);
         let c = cpu_seconds();
         let (wt, m) = whorl_run(model, h, &wpool)?;
@@ -409,6 +452,8 @@ pub fn measure(
         row.whorl_mesh_s = row.whorl_mesh_s.min(tm);
         row.whorl_total_s = row.whorl_total_s.min(tb + tm);
         row.whorl = whorl_stats(&m);
+        (row.whorl.mean_distance, row.whorl.max_distance) =
+            surface_distance(model, &m.positions, h, 4000);
     }
     Ok(row)
 }

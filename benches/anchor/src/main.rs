@@ -176,16 +176,25 @@ fn run(a: &Args) -> Result<()> {
     );
     for r in &rows {
         println!(
-            "  depth {}: volume {:.4}, area {:.4}, triangles {:.3}; Whorl's best sample alone {:.4} s",
+            "  depth {}: volume {:.4}, area {:.4}, triangles {:.3}; vertex distance to the \
+             surface (voxels, mean/max): Fidget {:.3}/{:.3}, Whorl {:.3}/{:.3}; Whorl's best \
+             sample alone {:.4} s",
             r.depth,
             r.fidget.volume / r.whorl.volume,
             r.fidget.area / r.whorl.area,
             r.fidget.triangles as f64 / r.whorl.triangles as f64,
+            r.fidget.mean_distance,
+            r.fidget.max_distance,
+            r.whorl.mean_distance,
+            r.whorl.max_distance,
             r.whorl_sample_only_s
         );
     }
     if let Some(path) = &a.json {
-        let stats = |s: &whorl_anchor::MeshStats| json!({"triangles": s.triangles, "vertices": s.vertices, "volume": s.volume, "area": s.area});
+        let stats = |s: &whorl_anchor::MeshStats| {
+            json!({"triangles": s.triangles, "vertices": s.vertices, "volume": s.volume, "area": s.area,
+                   "vertex_distance_voxels": {"mean": s.mean_distance, "max": s.max_distance}})
+        };
         let doc = json!({
             "model": format!("helix-{}", a.n),
             "threads": a.threads,
