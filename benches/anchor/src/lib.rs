@@ -133,6 +133,12 @@ pub struct Agreement {
     pub nonzero: usize,
     /// max |(0.5 − f_whorl) − f_fidget|.
     pub max_abs_diff: f64,
+    /// max |(0.5 − f_whorl) − f_fidget| / max(1, f_whorl): the difference relative to the
+    /// size of the sum, which is what f32 rounding of a sum of many terms scales with
+    /// (f_whorl is a sum of non-negative terms).
+    pub max_scaled_diff: f64,
+    /// The largest Whorl field value met.
+    pub max_field: f64,
 }
 
 /// Evaluates Whorl's `model` and Fidget's `shape` at `count` random points (see [`Agreement`]).
@@ -176,6 +182,8 @@ pub fn check_agreement(
         points: count,
         nonzero: 0,
         max_abs_diff: 0.0,
+        max_scaled_diff: 0.0,
+        max_field: 0.0,
     };
     for i in 0..count {
         let w = model.field(Vec3A::new(xs[i], ys[i], zs[i]));
@@ -184,6 +192,8 @@ pub fn check_agreement(
         }
         let d = ((0.5 - w as f64) - fid[i] as f64).abs();
         a.max_abs_diff = a.max_abs_diff.max(d);
+        a.max_scaled_diff = a.max_scaled_diff.max(d / f64::from(w).max(1.0));
+        a.max_field = a.max_field.max(f64::from(w));
     }
     Ok(a)
 }

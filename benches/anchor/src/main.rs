@@ -19,7 +19,7 @@ const USAGE: &str = "usage: whorl-anchor [--n N] [--depths D,D,..] [--threads T]
   --depths D,..  Fidget octree depths; Whorl's voxel size is 2/2^D (default 8,9)
   --threads T    threads of both (default: all available)
   --runs K       best of K runs each (default 3)
-  --check M      random points where both functions must agree to 1e-5 (default 4000)
+  --check M      random points where both functions must agree to 1e-5·max(1, f) (default 4000)
   --json OUT     also write the table as JSON to OUT";
 
 struct Args {
@@ -109,19 +109,23 @@ fn run(a: &Args) -> Result<()> {
     let fidget_compile = t.elapsed().as_secs_f64();
     let agree = check_agreement(&model, &balls, &shape, a.check)?;
     ensure!(
-        agree.max_abs_diff <= 1e-5,
-        "Whorl's and Fidget's functions disagree by {:.3e} (> 1e-5) at {} random points",
+        agree.max_scaled_diff <= 1e-5,
+        "Whorl's and Fidget's functions disagree by {:.3e} relative to max(1, f) (> 1e-5; \
+         absolute {:.3e}) at {} random points",
+        agree.max_scaled_diff,
         agree.max_abs_diff,
         agree.points
     );
     println!(
-        "helix-{}: {} threads, best of {}; functions agree to {:.2e} at {} random points \
-         ({} inside some support); setup (not timed below): Whorl compile {:.3} s, Fidget \
+        "helix-{}: {} threads, best of {}; functions agree to {:.2e} (relative to max(1, f) \
+         {:.2e}, largest f {:.2}) at {} random points ({} inside some support); setup (not timed below): Whorl compile {:.3} s, Fidget \
          expression + JIT {:.3} s; load average {}",
         a.n,
         a.threads,
         a.runs,
         agree.max_abs_diff,
+        agree.max_scaled_diff,
+        agree.max_field,
         agree.points,
         agree.nonzero,
         whorl_compile,
@@ -201,7 +205,8 @@ fn run(a: &Args) -> Result<()> {
             "runs": a.runs,
             "load_average_before": load_before,
             "load_average_after": load_after,
-            "agreement": {"points": agree.points, "nonzero": agree.nonzero, "max_abs_diff": agree.max_abs_diff},
+            "agreement": {"points": agree.points, "nonzero": agree.nonzero, "max_abs_diff": agree.max_abs_diff,
+                          "max_scaled_diff": agree.max_scaled_diff, "max_field": agree.max_field},
             "setup_s": {"whorl_compile": whorl_compile, "fidget_expression_and_jit": fidget_compile},
             "rows": rows.iter().map(|r| json!({
                 "depth": r.depth,

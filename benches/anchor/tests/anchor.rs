@@ -16,6 +16,7 @@ fn fidget_expression_is_whorls_field() {
     assert_eq!(a.points, 4000);
     assert!(a.nonzero > 1500, "too few points inside a support: {a:?}");
     assert!(a.max_abs_diff <= 1e-5, "{a:?}");
+    assert!(a.max_scaled_diff <= a.max_abs_diff, "{a:?}");
 }
 
 #[test]
