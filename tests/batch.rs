@@ -23,7 +23,7 @@ fn text(o: &Output) -> String {
 }
 
 /// The summary row of `job` in the batch's standard output.
-fn row<'a>(o: &'a Output, job: &str) -> String {
+fn row(o: &Output, job: &str) -> String {
     String::from_utf8_lossy(&o.stdout)
         .lines()
         .find(|l| l.split_whitespace().next() == Some(job))
