@@ -623,6 +623,7 @@ fn build_takes_murex_parameters_and_the_seed() {
 fn figures_writes_one_png_per_figure() {
     // The figures of issue 8 item 9 and their panel counts (the chapter's captions).
     let want = [
+        ("10.1", 1),
         ("10.4", 3),
         ("10.5", 2),
         ("10.6", 2),
@@ -663,7 +664,7 @@ fn figures_writes_one_png_per_figure() {
             .unwrap();
         let info = reader.info();
         assert_eq!(info.width, 40 * panels, "figure {id}");
-        assert!(info.height >= 40);
+        assert!(info.height >= 30, "figure {id}: aspect 0.75 or more");
     }
     let (ok, err) = run(&["figures", "--out", &o, "--only", "10.99"]);
     assert!(!ok && err.contains("unknown figure '10.99'"), "{err}");

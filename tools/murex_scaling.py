@@ -45,6 +45,7 @@ def run(args, res, work):
             row[s] = t[s]
     row["total"] = t["total"]
     row["peak_mb"] = (r.get("peak_rss_bytes") or 0) / 2**20
+    row["peaks"] = {p["stage"]: (p["bytes"] or 0) / 2**20 for p in r.get("peak_rss_after", [])}
     row["file_mb"] = os.path.getsize(vdb) / 2**20
     if not args.keep:
         for p in os.listdir(work):
@@ -66,6 +67,15 @@ def table(rows):
         cells += [f"{r['total']:.2f}", ratio, f"{r['peak_mb']:.0f}", f"{r['file_mb']:.1f}"]
         out.append("| " + " | ".join(cells) + " |")
         prev = r
+    if any(r["peaks"] for r in rows):
+        out += ["", "Peak resident memory (MB) at the end of each stage (VmHWM: a stage's own",
+                "peak is its value where it exceeds the previous stage's):", ""]
+        head = ["res"] + [s for s in STAGES if any(s in r["peaks"] for r in rows)]
+        out += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for r in rows:
+            cells = [str(r["res"])] + [
+                f"{r['peaks'][s]:.0f}" if s in r["peaks"] else "—" for s in head[1:]]
+            out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 

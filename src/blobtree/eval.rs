@@ -582,38 +582,41 @@ fn gradient_colors(
             attributes: false,
         };
         let mut out = Batch::default();
-        let mut active = vec![true; n];
+        // Only the points still moving are evaluated (a point's values do not depend on the
+        // other points of its batch, so this changes no result).
+        let mut active: Vec<usize> = (0..n).collect();
         let mut prev_f = vec![f32::NEG_INFINITY; n];
         let mut prev_q = q.clone();
+        let mut qa: Vec<Vec3A> = Vec::with_capacity(n);
         for _ in 0..TRACE_STEPS {
-            inner.eval_batch(sub, &prog, &q, want, &mut out);
-            let mut moving = false;
-            for i in 0..n {
-                if !active[i] {
-                    continue;
-                }
-                let f = out.field[i];
-                let g = out.gradient[i];
+            if active.is_empty() {
+                break;
+            }
+            qa.clear();
+            qa.extend(active.iter().map(|&i| q[i]));
+            inner.eval_batch(sub, &prog, &qa, want, &mut out);
+            let mut still = 0;
+            for k in 0..active.len() {
+                let i = active[k];
+                let f = out.field[k];
+                let g = out.gradient[k];
                 let gl = g.length();
                 if f < prev_f[i] {
                     // The last step went past the top: keep the point before it.
                     q[i] = prev_q[i];
-                    active[i] = false;
                     continue;
                 }
                 if f <= 0.0 || f >= SUPPORT_LEVEL || !gl.is_finite() || gl <= 0.0 {
-                    active[i] = false;
                     continue;
                 }
                 prev_f[i] = f;
                 prev_q[i] = q[i];
                 let t = ((SUPPORT_LEVEL - f) / gl).min(gt.max_step);
                 q[i] += g * (t / gl);
-                moving = true;
+                active[still] = i;
+                still += 1;
             }
-            if !moving {
-                break;
-            }
+            active.truncate(still);
         }
     }
     let m = &model.mapped[gt.mapped as usize];

@@ -86,8 +86,18 @@ struct Report {
     counters: Counters,
     timings: Timings,
     peak_rss_bytes: Option<u64>,
+    /// The peak resident memory (VmHWM) at the end of each stage: a stage's own peak is
+    /// its value when it is larger than the previous stage's.
+    peak_rss_after: Vec<StagePeak>,
     grids: Vec<&'static str>,
     outputs: Vec<String>,
+}
+
+/// The peak resident memory at the end of one stage.
+#[derive(Serialize)]
+struct StagePeak {
+    stage: &'static str,
+    bytes: Option<u64>,
 }
 
 #[derive(Serialize, Default)]
@@ -176,14 +186,21 @@ fn build(a: &Args) -> Result<()> {
         ..opts
     };
     let t_bounds = t0.elapsed().as_secs_f64() - t_compile;
+    let peak = |stage| StagePeak {
+        stage,
+        bytes: super::peak_rss_bytes(),
+    };
+    let mut peaks = vec![peak("bounds")];
     let t1 = Instant::now();
     let s = sample(&model, &opts)?;
     let t_sample = t1.elapsed().as_secs_f64();
+    peaks.push(peak("sample"));
     let counters = s.counters.clone();
     let dense = s.dense_evaluations;
     let t2 = Instant::now();
     let ls: LevelSet = narrow_band(s, &NarrowBandOptions::default());
     let t_ls = t2.elapsed().as_secs_f64();
+    peaks.push(peak("level_set"));
     let active = ls.surface.active_voxel_count();
     if active == 0 {
         bail!(
@@ -204,6 +221,7 @@ fn build(a: &Args) -> Result<()> {
         crate::io::vdb::write_level_set(path, &ls, a.fog, &opts)
             .with_context(|| format!("cannot write {}", path.display()))?;
         t_write = Some(t.elapsed().as_secs_f64());
+        peaks.push(peak("write"));
         outputs.push(path.display().to_string());
     }
     let mut t_mesh = None;
@@ -213,6 +231,7 @@ fn build(a: &Args) -> Result<()> {
         let mesh = crate::mesh::extract_level_set(&ls, &Default::default());
         crate::mesh::write(&mesh, path)?;
         t_mesh = Some(t.elapsed().as_secs_f64());
+        peaks.push(peak("mesh"));
         outputs.push(path.display().to_string());
     }
     let mut t_preview = None;
@@ -221,6 +240,7 @@ fn build(a: &Args) -> Result<()> {
         let img = crate::render::render(&ls, &crate::render::RenderOptions::default())?;
         super::render::write(&img, path, None)?;
         t_preview = Some(t.elapsed().as_secs_f64());
+        peaks.push(peak("preview"));
         outputs.push(path.display().to_string());
     }
     let mem = ls.surface.mem_bytes();
@@ -267,6 +287,7 @@ fn build(a: &Args) -> Result<()> {
                 total: t0.elapsed().as_secs_f64(),
             },
             peak_rss_bytes: super::peak_rss_bytes(),
+            peak_rss_after: peaks,
             grids: if a.fog {
                 vec!["surface", "color", "part", "density"]
             } else {

@@ -114,30 +114,6 @@ pub fn render_contact(c: &Contact, opts: &RenderOptions) -> Result<Image> {
     Ok(crate::render::render(&c.union, opts)?)
 }
 
-/// The view of Fig. 10.1: the anemone on its rock seen from above at 35° (so the crown's
-/// spiral shows), azimuth 25°; otherwise `whorl render`'s defaults, so
-/// `whorl render anemone.vdb --size WxH --azimuth 25 --elevation 35` gives the same picture.
-pub fn fig_10_1_options(width: u32, height: u32) -> RenderOptions {
-    RenderOptions {
-        azimuth: 25.0,
-        elevation: 35.0,
-        ..RenderOptions::new(width, height)
-    }
-}
-
-/// Fig. 10.1: the built-in anemone (seed 1) sampled at `res` voxels, fitted to its rock by
-/// rigid contact, rendered at `width`×`height` (the hook for `whorl figures`).
-pub fn fig_10_1(res: u32, width: u32, height: u32) -> Result<Image> {
-    let pair = crate::models::contact_pair("anemone", 1).expect("anemone is a contact pair");
-    let b = sample_pair(
-        &pair,
-        Resolution::Voxels(res),
-        crate::sample::DEFAULT_BAND,
-        true,
-    )?;
-    render_contact(&b.contact, &fig_10_1_options(width, height))
-}
-
 #[derive(Serialize)]
 struct Report<'a> {
     model: &'a str,

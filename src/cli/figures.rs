@@ -70,11 +70,16 @@ pub struct Figure {
     pub view: (f64, f64),
 }
 
-/// Every figure `whorl figures` writes, in the chapter's order. Figure 10.1 (the sea
-/// anemone, built separately) goes first here once the anemone model exists, e.g.
-/// `Figure { id: "10.1", caption: "sea anemone fitted to a rock (PCM)", panels: &["anemone"],
-/// aspect: 0.75, view: (30.0, 20.0) }`.
+/// Every figure `whorl figures` writes, in the chapter's order. A panel that names a
+/// contact pair (`anemone`) is sampled and fitted by contact as `whorl build` does.
 pub const FIGURES: &[Figure] = &[
+    Figure {
+        id: "10.1",
+        caption: "the sea anemone, its base fitted to a rock by precise contact modelling",
+        panels: &["anemone"],
+        aspect: 0.75,
+        view: (25.0, 35.0),
+    },
     Figure {
         id: "10.4",
         caption: "five points on the helico-spiral as their radius grows",
@@ -141,7 +146,7 @@ pub const FIGURES: &[Figure] = &[
     },
     Figure {
         id: "10.13b",
-        caption: "the model of Murex cabritii (eq 10.23, without textures)",
+        caption: "the model of Murex cabritii (eq 10.23, with the textures of eq 10.22)",
         panels: &["murex"],
         aspect: 1.25,
         view: (20.0, 15.0),
@@ -197,11 +202,14 @@ fn run_in_pool(a: &Args) -> Result<()> {
             .panels
             .iter()
             .map(|name| {
-                let root = panel_model(&setups, name)?;
                 let view = (
                     a.azimuth.unwrap_or(f.view.0),
                     a.elevation.unwrap_or(f.view.1),
                 );
+                if let Some(pair) = crate::models::contact_pair(name, a.seed) {
+                    return render_contact_panel(&pair, a, pw, ph, view);
+                }
+                let root = panel_model(&setups, name)?;
                 render_panel(&root, name, a, pw, ph, view)
             })
             .collect::<Result<_>>()?;
@@ -265,6 +273,25 @@ fn render_panel(
     Ok(img.to_srgb8())
 }
 
+/// Samples a contact pair, fits it by contact and renders the union; its sRGB pixels.
+fn render_contact_panel(
+    pair: &crate::models::ContactPair,
+    a: &Args,
+    width: u32,
+    height: u32,
+    (azimuth, elevation): (f64, f64),
+) -> Result<Vec<u8>> {
+    use super::build_contact::{Resolution, render_contact, sample_pair};
+    let b = sample_pair(pair, Resolution::Voxels(a.res), DEFAULT_BAND, true)?;
+    let ro = RenderOptions {
+        azimuth,
+        elevation,
+        ao_samples: a.ao,
+        ..RenderOptions::new(width, height)
+    };
+    Ok(render_contact(&b.contact, &ro)?.to_srgb8())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -274,7 +301,8 @@ mod tests {
         let setups = crate::models::murex::figure_models();
         for f in FIGURES {
             for p in f.panels {
-                assert!(panel_model(&setups, p).is_ok(), "{p}");
+                let pair = crate::models::contact_pair(p, 1).is_some();
+                assert!(pair || panel_model(&setups, p).is_ok(), "{p}");
             }
         }
         assert_eq!(select(&[]).unwrap().len(), FIGURES.len());

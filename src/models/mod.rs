@@ -38,7 +38,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         name: "murex",
-        description: "the Murex cabritii shell of the chapter (eq 10.1-10.23, no textures), default parameters, seed 1",
+        description: "the Murex cabritii shell of the chapter (eq 10.1-10.23, with the textures of 10.5), default parameters, seed 1",
     },
     Builtin {
         name: "anemone",

@@ -26,6 +26,9 @@ pub struct Counters {
     pub leaves_evaluated: u64,
     /// Point evaluations of the field (voxels).
     pub field_evaluations: u64,
+    /// Point evaluations of colour and part (with the field): the evaluated voxels that can
+    /// be interface voxels of the narrow band, about a third of `field_evaluations`.
+    pub attribute_evaluations: u64,
     /// Primitive evaluations (each point × each primitive of its pruned program).
     pub primitive_evaluations: u64,
     /// Σ over evaluated voxels of the number of primitives whose support holds the voxel.
@@ -67,6 +70,7 @@ impl Counters {
         }
         self.leaves_evaluated += o.leaves_evaluated;
         self.field_evaluations += o.field_evaluations;
+        self.attribute_evaluations += o.attribute_evaluations;
         self.primitive_evaluations += o.primitive_evaluations;
         self.supporting_primitives += o.supporting_primitives;
         self.interval_evaluations += o.interval_evaluations;

@@ -15,10 +15,14 @@ pub(crate) struct Region {
     /// Inside tiles: (level, origin).
     pub tiles: Vec<(TileLevel, IVec3)>,
     pub counters: Counters,
+    /// The pruned program of each leaf of `leaves` (same order), kept only while a 128-cell
+    /// is sampled: its attribute pass ([`attributes`]) evaluates on it.
+    pub programs: Vec<Program>,
 }
 
 /// One evaluated leaf: φ₀ = iso − f at the evaluated voxels (active), ±∞ at voxels culled as
-/// outside/inside (inactive); colour and part at the evaluated voxels.
+/// outside/inside (inactive); colour and part at the evaluated voxels that can be interface
+/// voxels of the narrow band (see [`attributes`]), zero at the others.
 pub(crate) struct SampledLeaf {
     pub phi: Box<Leaf<f32>>,
     pub color: Box<Leaf<[f32; 3]>>,
@@ -122,6 +126,7 @@ pub(crate) fn descend(model: &Model, lat: &Lattice, imin: IVec3, imax: IVec3) ->
             let mut ev = Evaluator::new();
             let mut batch = Batch::default();
             fine(model, lat, *o, 128, prog, &mut r, &mut ev, &mut batch);
+            attributes(model, lat, *o, &mut r, &mut ev, &mut batch);
             r.counters.primitive_evaluations += ev.primitive_evaluations;
             r.counters.supporting_primitives += ev.supporting_primitives;
             r
@@ -283,24 +288,109 @@ fn leaf(
         &points,
         Want {
             gradient: false,
-            attributes: true,
+            attributes: false,
         },
         batch,
     );
     out.counters.leaves_evaluated += 1;
     out.counters.field_evaluations += points.len() as u64;
     out.counters.leaf_program_primitives += prog.primitive_count() as u64;
-    let mut color = [[0.0f32; 3]; LEAF_SIZE];
-    let mut part = [0i32; LEAF_SIZE];
     for (k, &o) in offsets.iter().enumerate() {
         phi[o] = ISO - batch.field[k];
-        let c = batch.color[k];
-        color[o] = [c.x, c.y, c.z];
-        part[o] = batch.part[k];
     }
     out.leaves.push(SampledLeaf {
         phi: Box::new(Leaf::from_parts(origin, phi, todo)),
-        color: Box::new(Leaf::from_parts(origin, color, todo)),
-        part: Box::new(Leaf::from_parts(origin, part, todo)),
+        color: Box::new(Leaf::from_parts(origin, [[0.0; 3]; LEAF_SIZE], todo)),
+        part: Box::new(Leaf::from_parts(origin, [0; LEAF_SIZE], todo)),
     });
+    out.programs.push(prog.clone());
+}
+
+/// The attribute pass of one 128-cell whose leaves `fine` has sampled: colour and part are
+/// evaluated, on each leaf's own program, only at the evaluated voxels whose attributes the
+/// narrow band can read. The narrow band reads the attributes of its interface voxels only
+/// (MATH.md §6.7: a voxel with φ₀ = 0 or a face neighbour of the other sign, `φ₀ < 0`
+/// deciding the side; the crossing's other voxel is an interface voxel too) and extends them
+/// along the distance, so the others are never read. A face neighbour in another leaf of the
+/// cell is looked up; one outside the cell is unknown here, so a voxel on the cell's boundary
+/// facing out is evaluated whenever it was evaluated at all. The values at the voxels kept
+/// are those a single pass would give (a batch's values do not depend on the other points in
+/// it), so the narrow band is unchanged; colour (textures above all: a gradient-interpolated
+/// texture traces the gradient per point) is computed at about a third of the voxels.
+fn attributes(
+    model: &Model,
+    lat: &Lattice,
+    cell: IVec3,
+    out: &mut Region,
+    ev: &mut Evaluator,
+    batch: &mut Batch,
+) {
+    use crate::grid::coord::{leaf_offset, leaf_offset_to_local};
+    let index: std::collections::HashMap<IVec3, usize> = out
+        .leaves
+        .iter()
+        .enumerate()
+        .map(|(i, l)| (l.phi.origin(), i))
+        .collect();
+    let programs = std::mem::take(&mut out.programs);
+    let cell_hi = cell + IVec3::splat(128);
+    let mut offsets = Vec::new();
+    let mut points = Vec::new();
+    for (i, prog) in programs.iter().enumerate() {
+        let origin = out.leaves[i].phi.origin();
+        let values = out.leaves[i].phi.values();
+        offsets.clear();
+        for o in out.leaves[i].phi.value_mask().iter_ones() {
+            let p = values[o];
+            let local = leaf_offset_to_local(o);
+            let needed = p == 0.0
+                || (0..6).any(|k| {
+                    let mut d = IVec3::ZERO;
+                    d[k / 2] = if k % 2 == 0 { -1 } else { 1 };
+                    let n = local + d;
+                    let q = if n.cmpge(IVec3::ZERO).all() && n.cmplt(IVec3::splat(8)).all() {
+                        values[leaf_offset(n)]
+                    } else {
+                        let g = origin + n;
+                        if g.cmplt(cell).any() || g.cmpge(cell_hi).any() {
+                            return true;
+                        }
+                        match index.get(&(g & IVec3::splat(!7))) {
+                            Some(&j) => out.leaves[j].phi.values()[leaf_offset(g)],
+                            None => return false,
+                        }
+                    };
+                    (q < 0.0) != (p < 0.0)
+                });
+            if needed {
+                offsets.push(o);
+            }
+        }
+        if offsets.is_empty() {
+            continue;
+        }
+        points.clear();
+        points.extend(
+            offsets
+                .iter()
+                .map(|&o| lat.position(origin + leaf_offset_to_local(o))),
+        );
+        ev.eval_batch(
+            model,
+            prog,
+            &points,
+            Want {
+                gradient: false,
+                attributes: true,
+            },
+            batch,
+        );
+        out.counters.attribute_evaluations += offsets.len() as u64;
+        let leaf = &mut out.leaves[i];
+        for (k, &o) in offsets.iter().enumerate() {
+            let c = batch.color[k];
+            leaf.color.values_mut()[o] = [c.x, c.y, c.z];
+            leaf.part.values_mut()[o] = batch.part[k];
+        }
+    }
 }

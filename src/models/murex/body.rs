@@ -3,7 +3,7 @@
 
 use super::params::MurexParams;
 use super::{bump_section, canal_line, color, part, varix};
-use crate::blobtree::Node;
+use crate::blobtree::{Finite, Node, Positive, Support, shell_textures};
 
 /// B_point (eq 10.5) of the body: a point at the section centre whose visible radius is
 /// `g_point_radius` (1 = the just-touching circle of radius D once placed by P).
@@ -54,16 +54,46 @@ pub fn body_from_sections(sections: Vec<Node>) -> Node {
     Node::controlled(groups, sections)
 }
 
-/// B_vbwhorl_v^w = B_whorl_v^w + B_varix_v^w + B_bumpsection_v^w (eq 10.22, textures
-/// omitted): the section blended with its varix and its bump section. Issue 7 wraps the
-/// three terms in texture nodes here.
+/// B_vbwhorl_v^w = f_textG(B_whorl_v^w) + f_textF(B_varix_v^w) + f_textF(B_bumpsection_v^w)
+/// (eq 10.22): the section blended with its varix and its bump section, each under its
+/// texture of Fig 10.12 when `p.textures` (see [`section_support`]); without textures the
+/// parts keep their constant stand-in colours.
 pub fn vb_whorl(p: &MurexParams, seed: u64, w: usize, v: usize) -> Node {
     let section = whorl_section(p, &generating_surface(p), w, v);
-    let mut terms = vec![section, varix(p, w, v)];
-    if let Some(b) = bump_section(p, seed, w, v) {
-        terms.push(b);
-    }
+    let varix = varix(p, w, v);
+    let bumps = bump_section(p, seed, w, v);
+    let terms = if p.textures {
+        let t = shell_textures();
+        let mut terms = vec![
+            section.texture_g(t.body, section_support(p, w, v)),
+            varix.texture_f(t.varix_spines),
+        ];
+        terms.extend(bumps.map(|b| b.texture_f(t.bumps)));
+        terms
+    } else {
+        let mut terms = vec![section, varix];
+        terms.extend(bumps);
+        terms
+    };
     Node::blend(terms)
+}
+
+/// The support of section (w, v)'s gradient-interpolated texture: the helico-spiral of
+/// eq 10.1–10.4 (the section centres' curve, in the chapter frame where sections are
+/// placed), searched over the section's own angles widened by half a varix on each side,
+/// so u = θ/360° runs continuously along the body whorl and the texture blends with the
+/// neighbouring sections' where they blend.
+pub fn section_support(p: &MurexParams, w: usize, v: usize) -> Support {
+    let j = section_index(p, w, v) as f64;
+    let fin = |x: f64| Finite::try_from(x).expect("finite angle");
+    let pos = |x: f64| Positive::try_from(x).expect("validated parameter");
+    Support::HelicoSpiral {
+        beta: fin(p.beta),
+        rho: pos(p.rho),
+        r0: pos(p.r0),
+        from: fin(((j - 1.5) * p.theta_varix).max(0.0)),
+        to: fin((j + 0.5) * p.theta_varix),
+    }
 }
 
 /// B_body (eq 10.22): the controlled blend of the w_count·v_count sections B_vbwhorl in

@@ -1,10 +1,10 @@
-//! The *Murex cabritii* shell of the seed chapter, §10.2–10.6 (eq 10.1–10.23), geometry
-//! without textures (issue 8).
+//! The *Murex cabritii* shell of the seed chapter, §10.2–10.6 (eq 10.1–10.23), with the
+//! textures of §10.5.
 //!
 //! ```text
-//! B_murex = ((B_body − B_aperture) ∪ B_insidewall) + B_axspinerows          eq 10.23
-//! B_body  = f_control({(j, j+1)})(B_vbwhorl_v^w …)                             eq 10.22
-//! B_vbwhorl_v^w = B_whorl_v^w + B_varix_v^w + B_bumpsection_v^w               eq 10.22
+//! B_murex = ((B_body − B_aperture) ∪ B_insidewall) + f_textF(B_axspinerows)          eq 10.23
+//! B_body  = f_control({(j, j+1)})(B_vbwhorl_v^w …)                                      eq 10.22
+//! B_vbwhorl_v^w = f_textG(B_whorl_v^w) + f_textF(B_varix_v^w) + f_textF(B_bumpsection_v^w)   eq 10.22
 //! ```
 //!
 //! | eq | function |
@@ -28,7 +28,7 @@
 //! | 10.19 | [`aperture`] |
 //! | 10.20 | [`body_with_opening`] |
 //! | 10.21 | [`body_with_aperture`] (with [`inside_wall`]) |
-//! | 10.22 | [`vb_whorl`], [`body`] |
+//! | 10.22 | [`vb_whorl`] (with [`section_support`]), [`body`] |
 //! | 10.23 | [`murex`] |
 //!
 //! **Indexing.** Whorls count from 0 (w = 0 is the apex whorl, w_count − 1 the body whorl)
@@ -43,12 +43,14 @@
 //! **Frames.** The pieces are built in the chapter frame (spire toward −y, see [`spiral`]);
 //! [`murex`] and the figures turn the result upright with [`upright`].
 //!
-//! **Parts and colours** (linear RGB, stand-ins until issue 7's textures):
-//! body 1, varix (spines + ridge) 2, bump 3, canal (axial) spines 4, inside wall 5, canal
-//! line 6 ([`part`]). The
-//! texture nodes of issue 7 can wrap the results of [`whorl_section`], [`varix`],
-//! [`bump_section`] and [`axial_spine_rows`] (f_textG / f_textF of eq 10.22–10.23): they
-//! are assembled in [`vb_whorl`] and [`murex`] only.
+//! **Parts and colours**: body 1, varix (spines + ridge) 2, bump 3, canal (axial) spines 4,
+//! inside wall 5, canal line 6 ([`part`]). Colours come from the four shell textures of
+//! Fig 10.12 (`blobtree::shell_textures`): gradient-interpolated on each whorl section
+//! (support: the helico-spiral), field-interpolated on the varices, the bump sections and
+//! the axial spine rows, wrapped in [`vb_whorl`] and [`murex`] only, so textures blend where
+//! the parts blend. The constant colours of [`color`] are what the parts carry with
+//! `textures: false` and in the figures that show single pieces; the inside wall and the
+//! aperture keep theirs (the chapter textures neither).
 //!
 //! **Randomness.** Every random choice (bump jitter, axial spine bends) comes from a
 //! `ChaCha8Rng` seeded with the model seed, one stream per section or row, so a given seed
@@ -68,8 +70,8 @@ pub use aperture::{
     body_with_aperture, body_with_opening, inside_wall,
 };
 pub use body::{
-    b_point, body, body_from_sections, generating_surface, section_angle, section_index, vb_whorl,
-    whorl_section,
+    b_point, body, body_from_sections, generating_surface, section_angle, section_index,
+    section_support, vb_whorl, whorl_section,
 };
 pub use bumps::{
     BumpStage, bump, bump_section, bump_section_staged, bump_set, jittered_bump_scale,
@@ -85,7 +87,7 @@ pub use varix::{VarixStage, b_line, spine, varix, varix_angle, varix_base, varix
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::blobtree::Node;
+use crate::blobtree::{Node, shell_textures};
 
 /// Part ids (set on every primitive; the `part` grid and the meshes carry them). A blend
 /// takes the part of its largest contributor, a difference that of its base, so on the
@@ -115,7 +117,8 @@ pub mod part {
     ];
 }
 
-/// Stand-in colours (linear RGB) per part, until the textures of issue 7.
+/// Constant colours (linear RGB) per part: the inside wall's, and every part's with
+/// `textures: false`.
 pub mod color {
     /// Body: a warm cream (sRGB ≈ 230, 205, 170).
     pub const BODY: [f64; 3] = [0.79, 0.61, 0.40];
@@ -161,8 +164,8 @@ pub fn upright(node: Node, end_theta: f64) -> Node {
         .rotate(end_theta.rem_euclid(360.0), [0.0, 1.0, 0.0])
 }
 
-/// B_murex (eq 10.23, without the textures): ((B_body − B_aperture) ∪ B_insidewall) +
-/// B_axspinerows, turned [`upright`]. `seed` drives every random choice.
+/// B_murex (eq 10.23): ((B_body − B_aperture) ∪ B_insidewall) + f_textF(B_axspinerows),
+/// turned [`upright`] (the textures only when `params.textures`). `seed` drives every random choice.
 pub fn murex(params: &MurexParams, seed: u64) -> Node {
     upright(murex_chapter_frame(params, seed), end_angle(params))
 }
@@ -171,6 +174,9 @@ pub fn murex(params: &MurexParams, seed: u64) -> Node {
 pub fn murex_chapter_frame(params: &MurexParams, seed: u64) -> Node {
     let shell = body_with_aperture(params, body(params, seed));
     match axial_spine_rows(params, seed) {
+        Some(rows) if params.textures => {
+            Node::blend(vec![shell, rows.texture_f(shell_textures().canal_spines)])
+        }
         Some(rows) => Node::blend(vec![shell, rows]),
         None => shell,
     }

@@ -149,6 +149,10 @@ pub struct MurexParams {
     /// Semi-axes of one inside-wall ellipsoid: (thickness toward the previous whorl, width
     /// around the cross-section, length along the spiral).
     pub inside_wall_size: [f64; 3],
+
+    /// Apply the four shell textures of §10.5 (eq 10.22–10.23; `blobtree::shell_textures`).
+    /// `false` gives the constant stand-in colours per part (faster: no gradient traces).
+    pub textures: bool,
 }
 
 impl Default for MurexParams {
@@ -226,6 +230,8 @@ impl Default for MurexParams {
             inside_wall_count: 4,
             inside_wall_reach: 0.45,
             inside_wall_size: [0.18, 0.9, 0.9],
+
+            textures: true,
         }
     }
 }
@@ -318,6 +324,7 @@ param_fields!(
     inside_wall_count,
     inside_wall_reach,
     inside_wall_size,
+    textures,
 );
 
 impl MurexParams {
@@ -614,7 +621,18 @@ mod tests {
         p.validate().unwrap();
         let back = MurexParams::from_ron_str(&p.to_ron_string()).unwrap();
         assert_eq!(back, p);
-        assert_eq!(PARAM_NAMES.len(), 50);
+        // `--param` knows every field: the names match the serialised struct's.
+        let json = serde_json::to_value(&p).unwrap();
+        let mut fields: Vec<&str> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
+        let mut names = PARAM_NAMES.to_vec();
+        fields.sort_unstable();
+        names.sort_unstable();
+        assert_eq!(fields, names);
     }
 
     #[test]
