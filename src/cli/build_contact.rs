@@ -149,29 +149,7 @@ pub(super) fn build(a: &Args, pair: &ContactPair) -> Result<()> {
     if let Some(path) = &a.output {
         let t = Transform::new(b.voxel_size, glam::DVec3::ZERO);
         let density = a.fog.then(|| density_from_level_set(&c.union.surface));
-        let mut list = vec![
-            (
-                "surface",
-                GridClass::LevelSet,
-                GridDataRef::Float(&c.union.surface),
-            ),
-            (
-                "surface_a",
-                GridClass::LevelSet,
-                GridDataRef::Float(&c.a.surface),
-            ),
-            (
-                "surface_b",
-                GridClass::LevelSet,
-                GridDataRef::Float(&c.b.surface),
-            ),
-            (
-                "color",
-                GridClass::Unknown,
-                GridDataRef::Vec3(&c.union.color),
-            ),
-            ("part", GridClass::Unknown, GridDataRef::Int(&c.union.part)),
-        ];
+        let mut list = super::contact::contact_grids(c);
         if let Some(d) = &density {
             list.push((FOG_NAME, GridClass::FogVolume, GridDataRef::Float(d)));
             grids.push(FOG_NAME);

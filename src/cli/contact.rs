@@ -62,34 +62,7 @@ pub fn run(a: Args) -> Result<()> {
                 a.b.display()
             )
         })?;
-    write_grids(
-        &a.output,
-        ta,
-        &[
-            (
-                "surface",
-                GridClass::LevelSet,
-                GridDataRef::Float(&c.union.surface),
-            ),
-            (
-                "surface_a",
-                GridClass::LevelSet,
-                GridDataRef::Float(&c.a.surface),
-            ),
-            (
-                "surface_b",
-                GridClass::LevelSet,
-                GridDataRef::Float(&c.b.surface),
-            ),
-            (
-                "color",
-                GridClass::Unknown,
-                GridDataRef::Vec3(&c.union.color),
-            ),
-            ("part", GridClass::Unknown, GridDataRef::Int(&c.union.part)),
-        ],
-        a.half,
-    )?;
+    write_grids(&a.output, ta, &contact_grids(&c), a.half)?;
     let r = &c.report;
     if r.interpenetration_voxels == 0 {
         eprintln!(
@@ -116,4 +89,34 @@ pub fn run(a: Args) -> Result<()> {
         super::write_json(path, r)?;
     }
     Ok(())
+}
+
+/// The grids of a contact's output file: `surface` (the union), `surface_a`, `surface_b`
+/// (the deformed objects), `color` and `part` (of the union).
+pub fn contact_grids(
+    c: &crate::grid::ops::Contact,
+) -> Vec<(&'static str, GridClass, GridDataRef<'_>)> {
+    vec![
+        (
+            "surface",
+            GridClass::LevelSet,
+            GridDataRef::Float(&c.union.surface),
+        ),
+        (
+            "surface_a",
+            GridClass::LevelSet,
+            GridDataRef::Float(&c.a.surface),
+        ),
+        (
+            "surface_b",
+            GridClass::LevelSet,
+            GridDataRef::Float(&c.b.surface),
+        ),
+        (
+            "color",
+            GridClass::Unknown,
+            GridDataRef::Vec3(&c.union.color),
+        ),
+        ("part", GridClass::Unknown, GridDataRef::Int(&c.union.part)),
+    ]
 }

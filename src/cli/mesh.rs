@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
-use crate::io::vdb::{self, GridClass, GridData};
+use crate::io::vdb::{self, GridData};
 use crate::mesh::{self, MeshOptions, MeshReport};
 
 /// Options of `whorl mesh`.
@@ -88,37 +88,7 @@ pub fn run(a: Args) -> Result<()> {
 fn run_in_pool(a: &Args) -> Result<()> {
     let t0 = Instant::now();
     let file = vdb::read(&a.input).with_context(|| format!("cannot read {}", a.input.display()))?;
-    let grid = match file.grid(&a.grid) {
-        Some(g) => g,
-        None => {
-            let ls: Vec<_> = file
-                .grids
-                .iter()
-                .filter(|g| g.class == GridClass::LevelSet)
-                .collect();
-            match ls.as_slice() {
-                [g] => *g,
-                _ => bail!(
-                    "{} has no grid named \"{}\" (its grids: {}); choose one with --grid",
-                    a.input.display(),
-                    a.grid,
-                    file.grids
-                        .iter()
-                        .map(|g| g.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            }
-        }
-    };
-    let GridData::Float(surface) = &grid.data else {
-        bail!(
-            "the grid \"{}\" of {} holds {} values, not float distances",
-            grid.name,
-            a.input.display(),
-            grid.data.value_type()
-        );
-    };
+    let (grid, surface) = super::float_grid(&file, &a.input, &a.grid)?;
     let t = grid.transform.as_uniform().with_context(|| {
         format!(
             "the grid \"{}\" of {} has a non-uniform transform ({}); the mesher needs cubic voxels",

@@ -151,3 +151,59 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
 
 /// An output path argument.
 pub type OutPath = PathBuf;
+
+/// The float level-set grid `name` of `file` (read from `path`), or, when the file has no
+/// grid of that name, its only level-set grid; one clear error otherwise.
+pub fn float_grid<'f>(
+    file: &'f crate::io::vdb::VdbFile,
+    path: &Path,
+    name: &str,
+) -> Result<(&'f crate::io::vdb::VdbGrid, &'f crate::grid::Grid<f32>)> {
+    use crate::io::vdb::{GridClass, GridData};
+    let grid = match file.grid(name) {
+        Some(g) => g,
+        None => {
+            let ls: Vec<_> = file
+                .grids
+                .iter()
+                .filter(|g| g.class == GridClass::LevelSet)
+                .collect();
+            match ls.as_slice() {
+                [g] => *g,
+                _ => anyhow::bail!(
+                    "{} has no grid named \"{name}\" (its grids: {}); choose one with --grid",
+                    path.display(),
+                    file.grids
+                        .iter()
+                        .map(|g| g.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            }
+        }
+    };
+    let GridData::Float(surface) = &grid.data else {
+        anyhow::bail!(
+            "the grid \"{}\" of {} holds {} values, not float distances",
+            grid.name,
+            path.display(),
+            grid.data.value_type()
+        );
+    };
+    Ok((grid, surface))
+}
+
+/// Parses `WIDTHxHEIGHT` with both sides within `min..=16384` (`example` goes in the error).
+pub fn parse_size(s: &str, min: u32, example: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT (such as {example}), got '{s}'"))?;
+    let p = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| (min..=16384).contains(&n))
+            .ok_or_else(|| format!("expected a width and height within {min}..=16384, got '{s}'"))
+    };
+    Ok((p(w)?, p(h)?))
+}

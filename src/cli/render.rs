@@ -63,19 +63,9 @@ pub struct Args {
     pub threads: Option<usize>,
 }
 
-/// Parses `WIDTHxHEIGHT`.
+/// Parses `WIDTHxHEIGHT` (each side 1..=16384).
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WIDTHxHEIGHT (such as 800x600), got '{s}'"))?;
-    let p = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|&n| (1..=16384).contains(&n))
-            .ok_or_else(|| format!("expected a width and height within 1..=16384, got '{s}'"))
-    };
-    Ok((p(w)?, p(h)?))
+    super::parse_size(s, 1, "800x600")
 }
 
 /// Runs the render.

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use crate::grid::{Grid, Transform};
 use crate::io::vdb::{
-    self, GridClass, GridData, GridDataRef, MetaValue, VdbGridRef, VdbTransform, WriteOptions,
+    self, GridClass, GridDataRef, MetaValue, VdbGridRef, VdbTransform, WriteOptions,
 };
 use crate::level_set::LevelSet;
 use crate::level_set::thickness::histogram::Image as Plot;
@@ -81,19 +81,9 @@ pub struct Args {
     pub threads: Option<usize>,
 }
 
-/// Parses `WIDTHxHEIGHT`.
+/// Parses `WIDTHxHEIGHT` (each side 16..=16384).
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WIDTHxHEIGHT (such as 960x720), got '{s}'"))?;
-    let p = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|&n| (16..=16384).contains(&n))
-            .ok_or_else(|| format!("expected a width and height within 16..=16384, got '{s}'"))
-    };
-    Ok((p(w)?, p(h)?))
+    super::parse_size(s, 16, "960x720")
 }
 
 /// The report file: the thickness report plus where it came from.
@@ -155,36 +145,7 @@ fn load(a: &Args) -> Result<Input> {
 pub fn read_level_set(path: &Path, name: &str) -> Result<(LevelSet, Transform)> {
     let file =
         vdb::read(path).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
-    let grid = match file.grid(name) {
-        Some(g) => g,
-        None => {
-            let ls: Vec<_> = file
-                .grids
-                .iter()
-                .filter(|g| g.class == GridClass::LevelSet)
-                .collect();
-            match ls.as_slice() {
-                [g] => *g,
-                _ => bail!(
-                    "{} has no grid named \"{name}\" (its grids: {}); choose one with --grid",
-                    path.display(),
-                    file.grids
-                        .iter()
-                        .map(|g| g.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            }
-        }
-    };
-    let GridData::Float(surface) = &grid.data else {
-        bail!(
-            "the grid \"{}\" of {} holds {} values, not float distances",
-            grid.name,
-            path.display(),
-            grid.data.value_type()
-        );
-    };
+    let (grid, surface) = super::float_grid(&file, path, name)?;
     let t = grid.transform.as_uniform().with_context(|| {
         format!(
             "the grid \"{}\" of {} has a non-uniform transform ({}); thickness needs cubic voxels",
