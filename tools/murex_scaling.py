@@ -10,6 +10,7 @@ Usage:
   tools/murex_scaling.py [--model murex] [--res 256,512,1024,2048] [--mesh] [--threads N]
                          [--whorl target/release/whorl] [--md docs/murex-scaling.md]
                          [--png docs/murex-scaling.png] [--keep DIR]
+                         [--rows ROWS.json] [--from-rows ROWS.json]
 
 Prints the table (Markdown) with the time ratio per doubling of the resolution; writes it
 to --md and the plot to --png (the plot needs matplotlib).
@@ -117,16 +118,27 @@ def main():
     ap.add_argument("--md")
     ap.add_argument("--png")
     ap.add_argument("--keep", metavar="DIR")
+    ap.add_argument("--rows", metavar="FILE.json",
+                    help="also save the measured rows as JSON (to re-plot without re-running)")
+    ap.add_argument("--from-rows", metavar="FILE.json",
+                    help="table and plot from saved rows instead of running the builds")
     args = ap.parse_args()
     try:
         resolutions = [int(x) for x in args.res.split(",")]
     except ValueError:
         sys.exit(f"--res: expected comma-separated integers, got {args.res!r}")
-    if not os.access(args.whorl, os.X_OK):
-        sys.exit(f"{args.whorl}: not an executable (cargo build --release first, or --whorl)")
-    work = args.keep or tempfile.mkdtemp(prefix="whorl-scaling-")
-    os.makedirs(work, exist_ok=True)
-    rows = [run(args, r, work) for r in resolutions]
+    if args.from_rows:
+        with open(args.from_rows) as f:
+            rows = json.load(f)
+    else:
+        if not os.access(args.whorl, os.X_OK):
+            sys.exit(f"{args.whorl}: not an executable (cargo build --release first, or --whorl)")
+        work = args.keep or tempfile.mkdtemp(prefix="whorl-scaling-")
+        os.makedirs(work, exist_ok=True)
+        rows = [run(args, r, work) for r in resolutions]
+    if args.rows:
+        with open(args.rows, "w") as f:
+            json.dump(rows, f, indent=1)
     text = table(rows)
     print(text)
     if args.md:
