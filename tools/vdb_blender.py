@@ -13,8 +13,8 @@ It exits with status 1 if the file has no grids, the grid is missing or the mesh
 
 Written against Blender's Python API (bpy, 3.x/4.x: bpy.data.volumes, Volume.grids,
 VolumeGrid.name/data_type/channels, the VOLUME_TO_MESH modifier with object, grid_name,
-threshold, resolution_mode). Blender is not installed where Whorl is developed, so this
-script has not been run; tools/test does not need it.
+threshold, resolution_mode); run by tests/vdb_blender.rs with Debian's Blender 3.4 (which
+tools/test installs).
 """
 
 import json
