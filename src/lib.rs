@@ -16,3 +16,4 @@ pub mod mesh;
 pub mod models;
 pub mod render;
 pub mod sample;
+pub mod tiled;

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use crate::blobtree::Model;
 use crate::level_set::{LevelSet, NarrowBandOptions, narrow_band};
-use crate::sample::{Counters, DEFAULT_BAND, SampleOptions, model_box, sample};
+use crate::sample::{Counters, DEFAULT_BAND, SampleOptions, model_box, plan};
 
 /// Options of `whorl build`.
 #[derive(clap::Args, Debug)]
@@ -59,6 +59,58 @@ pub struct Args {
     /// Write the iso-surface as a mesh with normals, colours and part ids (.ply, .obj or .glb).
     #[arg(long, value_name = "OUT.ply|.obj|.glb")]
     pub mesh: Option<PathBuf>,
+    /// Peak memory to aim for, e.g. `8G`, `512M` (K, M, G, T: powers of 1024; plain number:
+    /// bytes). When the untiled build is estimated to need more, the .vdb is built in tiles
+    /// of 128³ blocks (same bytes). Default: half of the machine's memory.
+    #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+    pub max_memory: Option<u64>,
+    /// Always build in tiles of K 128³ blocks (for tests; the output is the same bytes).
+    #[arg(long, value_name = "K", requires = "output", value_parser = clap::value_parser!(u64).range(1..=1 << 30))]
+    pub tile_blocks: Option<u64>,
+}
+
+/// Parses a memory size: a number (decimals allowed) with an optional K, M, G or T (powers
+/// of 1024, case-insensitive, optionally followed by `B` or `iB`); no suffix means bytes.
+pub fn parse_size(s: &str) -> std::result::Result<u64, String> {
+    let bad = || format!("'{s}' is not a memory size: expected e.g. 8G, 512M, 64K or a byte count");
+    let t = s.trim();
+    let t = t
+        .strip_suffix("iB")
+        .or_else(|| t.strip_suffix("ib"))
+        .or_else(|| t.strip_suffix(['B', 'b']))
+        .unwrap_or(t);
+    let (num, mult) = match t.chars().last() {
+        Some(c) if c.is_ascii_alphabetic() => {
+            let m: u64 = match c.to_ascii_uppercase() {
+                'K' => 1 << 10,
+                'M' => 1 << 20,
+                'G' => 1 << 30,
+                'T' => 1 << 40,
+                _ => return Err(bad()),
+            };
+            (&t[..t.len() - 1], m)
+        }
+        _ => (t, 1),
+    };
+    if num.is_empty() || !num.chars().all(|c| c.is_ascii_digit() || c == '.') {
+        return Err(bad());
+    }
+    let v: f64 = num.parse().map_err(|_| bad())?;
+    let bytes = v * mult as f64;
+    if !(bytes >= 1.0 && bytes < u64::MAX as f64) {
+        return Err(format!("{}: it must be at least 1 byte", bad()));
+    }
+    Ok(bytes as u64)
+}
+
+/// Half of the machine's memory (`MemTotal` of /proc/meminfo), or 4 GiB if unknown.
+pub fn default_max_memory() -> u64 {
+    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|s| {
+        let line = s.lines().find(|l| l.starts_with("MemTotal:"))?;
+        let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kb * 1024)
+    });
+    total.map_or(4 << 30, |t| t / 2)
 }
 
 /// The JSON report (DESIGN.md, command line).
@@ -88,6 +140,24 @@ struct Report {
     peak_rss_bytes: Option<u64>,
     grids: Vec<&'static str>,
     outputs: Vec<String>,
+    /// The memory budget and, for a tiled build, its tiles.
+    memory: MemoryReport,
+}
+
+/// Memory decisions of the build.
+#[derive(Serialize)]
+struct MemoryReport {
+    max_memory_bytes: u64,
+    estimated_untiled_peak_bytes: u64,
+    tiled: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tiles: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tile_blocks: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    max_tile_leaves: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    topology_bytes: Option<usize>,
 }
 
 #[derive(Serialize, Default)]
@@ -159,6 +229,12 @@ pub fn run(a: Args) -> Result<()> {
 
 fn build(a: &Args) -> Result<()> {
     if let Some(pair) = crate::models::contact_pair(&a.model, a.seed) {
+        if a.tile_blocks.is_some() {
+            bail!(
+                "--tile-blocks is not supported for the contact pair {} (it is built untiled)",
+                a.model
+            );
+        }
         return super::build_contact::build(a, &pair);
     }
     let t0 = Instant::now();
@@ -177,7 +253,126 @@ fn build(a: &Args) -> Result<()> {
     };
     let t_bounds = t0.elapsed().as_secs_f64() - t_compile;
     let t1 = Instant::now();
-    let s = sample(&model, &opts)?;
+    let plan = plan(&model, &opts)?;
+    let max_memory = a.max_memory.unwrap_or_else(default_max_memory);
+    let estimate = crate::tiled::untiled_peak_estimate(&plan);
+    let tile_blocks = match a.tile_blocks {
+        Some(k) => Some(k as usize),
+        None if estimate > max_memory => Some(crate::tiled::tile_blocks_for(max_memory)),
+        None => None,
+    };
+    let mut memory = MemoryReport {
+        max_memory_bytes: max_memory,
+        estimated_untiled_peak_bytes: estimate,
+        tiled: tile_blocks.is_some(),
+        tiles: None,
+        tile_blocks: None,
+        max_tile_leaves: None,
+        topology_bytes: None,
+    };
+    if let Some(k) = tile_blocks {
+        let why = if a.tile_blocks.is_some() {
+            "--tile-blocks builds in tiles".to_string()
+        } else {
+            format!(
+                "the untiled build is estimated at {} MiB, over --max-memory {} MiB, so it is built in tiles",
+                estimate >> 20,
+                max_memory >> 20
+            )
+        };
+        if a.mesh.is_some() || a.preview.is_some() {
+            bail!(
+                "{why}, and a tiled build writes only the .vdb: --mesh and --preview need the whole level set (run them with `whorl mesh` / `whorl render` on the .vdb, or raise --max-memory)"
+            );
+        }
+        let Some(path) = &a.output else {
+            bail!("{why}, and a tiled build needs an output file (-o OUT.vdb)");
+        };
+        super::ensure_parent(path)?;
+        let wopts = crate::io::vdb::WriteOptions {
+            half: a.half,
+            ..Default::default()
+        };
+        let writer = crate::io::vdb::TiledWriter::new(path, a.fog, &wopts)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        let st = crate::tiled::build_tiled(&model, &plan, &NarrowBandOptions::default(), k, writer)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        let t_plan = t1.elapsed().as_secs_f64()
+            - st.sample_seconds
+            - st.level_set_seconds
+            - st.write_seconds;
+        if st.active_voxels == 0 {
+            let _ = std::fs::remove_file(path);
+            bail!(
+                "the model {} has no surface at voxel size {}",
+                src.name,
+                opts.voxel_size
+            );
+        }
+        memory.tiles = Some(st.tiles);
+        memory.tile_blocks = Some(st.tile_blocks);
+        memory.max_tile_leaves = Some(st.max_tile_leaves);
+        memory.topology_bytes = Some(st.topology_bytes);
+        let counters = st.counters.clone();
+        let active = st.active_voxels;
+        eprintln!(
+            "{}: voxel size {:.6}, {} active voxels in {} leaves, {} field evaluations ({:.2} per active voxel), {} tiles of {} blocks, {:.2} s",
+            src.name,
+            opts.voxel_size,
+            active,
+            st.leaf_count,
+            counters.field_evaluations,
+            counters.field_evaluations as f64 / active as f64,
+            st.tiles,
+            st.tile_blocks,
+            t0.elapsed().as_secs_f64()
+        );
+        if let Some(rp) = &a.report {
+            let report = Report {
+                model: src.name.clone(),
+                resolution: a.voxel_size.is_none().then_some(a.res),
+                voxel_size: opts.voxel_size,
+                band_voxels: opts.band,
+                seed: a.seed,
+                threads: rayon::current_num_threads(),
+                bbox_min: bbox.min.to_array(),
+                bbox_max: bbox.max.to_array(),
+                active_voxels: active,
+                leaf_count: st.leaf_count,
+                primitive_count: model.primitive_count(),
+                node_count: model.node_count(),
+                field_evaluations: counters.field_evaluations,
+                dense_evaluations: plan.dense_evaluations(),
+                primitive_evaluations: counters.primitive_evaluations,
+                supporting_primitives_per_evaluation: counters.supporting_per_evaluation(),
+                primitives_per_evaluation: counters.primitives_per_evaluation(),
+                surface_mem_bytes: st.topology_bytes,
+                bytes_per_active_voxel: st.topology_bytes as f64 / active as f64,
+                counters,
+                timings: Timings {
+                    compile: t_compile,
+                    bounds: t_bounds,
+                    sample: t_plan + st.sample_seconds,
+                    level_set: st.level_set_seconds,
+                    write: Some(st.write_seconds),
+                    mesh: None,
+                    preview: None,
+                    total: t0.elapsed().as_secs_f64(),
+                },
+                peak_rss_bytes: super::peak_rss_bytes(),
+                grids: if a.fog {
+                    vec!["surface", "color", "part", "density"]
+                } else {
+                    vec!["surface", "color", "part"]
+                },
+                outputs: vec![path.display().to_string()],
+                memory,
+            };
+            super::write_json(rp, &report)?;
+        }
+        return Ok(());
+    }
+    let s = plan.sample_all(&model);
     let t_sample = t1.elapsed().as_secs_f64();
     let counters = s.counters.clone();
     let dense = s.dense_evaluations;
@@ -273,6 +468,7 @@ fn build(a: &Args) -> Result<()> {
                 vec!["surface", "color", "part"]
             },
             outputs,
+            memory,
         };
         super::write_json(path, &report)?;
     }

@@ -479,6 +479,13 @@ impl<T: GridValue> Grid<T> {
         );
     }
 
+    /// Makes sure the internal-16³ node holding `ijk` exists (an empty one, whose every slot
+    /// is the tile that held `ijk`, if it did not); used to rebuild a grid's upper levels.
+    pub fn touch_internal16(&mut self, ijk: IVec3) {
+        let p = self.touch_root(internal32_origin(ijk));
+        self.touch_node16_in(p, ijk);
+    }
+
     /// Inserts a whole leaf at its origin (replacing the leaf or tile there) and returns its
     /// leaf index: the existing leaf's index if one was replaced, else the next free one.
     pub fn insert_leaf(&mut self, mut leaf: Box<Leaf<T>>) -> usize {

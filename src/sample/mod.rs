@@ -117,6 +117,21 @@ pub struct Sampled {
 
 /// Samples `model` adaptively (see the module doc).
 pub fn sample(model: &Model, opts: &SampleOptions) -> Result<Sampled, SampleError> {
+    Ok(plan(model, opts)?.sample_all(model))
+}
+
+/// The serial (coarse) phase of [`sample`], done once: the straddling 128³ cells with their
+/// pruned programs and the coarse inside tiles. [`Plan::sample_all`] finishes it as
+/// [`sample`] does; [`Plan::sample_tile`] samples only some of the cells (tiled builds).
+pub struct Plan {
+    lat: octree::Lattice,
+    coarse: octree::Coarse,
+    options: SampleOptions,
+    dense_evaluations: u64,
+}
+
+/// The serial phase of [`sample`].
+pub fn plan(model: &Model, opts: &SampleOptions) -> Result<Plan, SampleError> {
     let h = opts.voxel_size;
     let b = model_box(model, h as f32)?;
     let band = opts.band * h;
@@ -144,28 +159,149 @@ pub fn sample(model: &Model, opts: &SampleOptions) -> Result<Sampled, SampleErro
         band,
         sub_leaf: opts.sub_leaf,
     };
-    let region = octree::descend(model, &lat, imin, imax);
-    let mut phi = Grid::new(f32::INFINITY);
-    let mut color = Grid::new([0.0f32; 3]);
-    let mut part = Grid::new(0i32);
-    for l in region.leaves {
-        phi.insert_leaf(l.phi);
-        color.insert_leaf(l.color);
-        part.insert_leaf(l.part);
-    }
-    for (level, o) in region.tiles {
-        phi.set_tile(level, o, f32::NEG_INFINITY, false);
-    }
+    let coarse = octree::descend_coarse(model, &lat, imin, imax);
     let ext = (imax - imin + IVec3::ONE).as_dvec3();
     let dense = ext.x * ext.y * ext.z * model.primitive_count() as f64;
-    Ok(Sampled {
-        phi,
-        color,
-        part,
+    Ok(Plan {
+        lat,
+        coarse,
         options: *opts,
-        counters: region.counters,
         dense_evaluations: dense.min(u64::MAX as f64) as u64,
     })
+}
+
+impl Plan {
+    /// The straddling 128³ cells (their origins), in the serial phase's order.
+    pub fn cells(&self) -> impl ExactSizeIterator<Item = IVec3> + '_ {
+        self.coarse.work.iter().map(|(o, _)| *o)
+    }
+
+    /// The options used.
+    pub fn options(&self) -> &SampleOptions {
+        &self.options
+    }
+
+    /// The counters of the serial phase alone.
+    pub fn coarse_counters(&self) -> &Counters {
+        &self.coarse.counters
+    }
+
+    /// Bounding-box voxels × primitive count (as [`Sampled::dense_evaluations`]).
+    pub fn dense_evaluations(&self) -> u64 {
+        self.dense_evaluations
+    }
+
+    /// Samples every cell: the result of [`sample`].
+    pub fn sample_all(mut self, model: &Model) -> Sampled {
+        let jobs: Vec<octree::CellJob<'_>> = self
+            .coarse
+            .work
+            .iter()
+            .map(|(o, p)| octree::CellJob {
+                origin: *o,
+                program: p,
+                clip: None,
+            })
+            .collect();
+        let fine = octree::descend_fine(model, &self.lat, &jobs);
+        drop(jobs);
+        let mut counters = self.coarse.counters.clone();
+        counters.add(&fine.counters);
+        let mut tiles = std::mem::take(&mut self.coarse.tiles);
+        tiles.extend(fine.tiles);
+        self.finish(fine.leaves, &tiles, counters)
+    }
+
+    /// Samples the cells `own` (indices into [`Plan::cells`]) and, around them, a halo of
+    /// one leaf from the neighbouring cells: every leaf [`sample`] gives within one leaf of an
+    /// own cell, bit for bit, so the narrow band of the own cells' 128³ blocks is the one of
+    /// the whole model. The coarse tiles are left out (see [`Plan::coarse_tiles`]); inside
+    /// tiles are kept for the own cells only; the counters are the own cells' (halo work is
+    /// not counted), so they add up over a partition of the cells to [`sample`]'s minus the
+    /// serial phase's ([`Plan::coarse_counters`]).
+    ///
+    /// `index` maps a cell origin to its index (see [`Plan::cell_index`]).
+    pub fn sample_tile(
+        &self,
+        model: &Model,
+        own: &[usize],
+        index: &std::collections::HashMap<IVec3, usize>,
+    ) -> Sampled {
+        let work = &self.coarse.work;
+        let own_set: std::collections::HashSet<usize> = own.iter().copied().collect();
+        // Halo cells with the own blocks next to each.
+        let mut halo: std::collections::BTreeMap<usize, Vec<IVec3>> = Default::default();
+        for &i in own {
+            let o = work[i].0;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let n = o + IVec3::new(dx, dy, dz) * 128;
+                        if let Some(&j) = index.get(&n) {
+                            if !own_set.contains(&j) {
+                                halo.entry(j).or_default().push(o);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let mut jobs: Vec<octree::CellJob<'_>> = own
+            .iter()
+            .map(|&i| octree::CellJob {
+                origin: work[i].0,
+                program: &work[i].1,
+                clip: None,
+            })
+            .collect();
+        for (j, blocks) in halo {
+            jobs.push(octree::CellJob {
+                origin: work[j].0,
+                program: &work[j].1,
+                clip: Some(blocks),
+            });
+        }
+        let fine = octree::descend_fine(model, &self.lat, &jobs);
+        self.finish(fine.leaves, &fine.tiles, fine.counters)
+    }
+
+    /// A map from cell origin to its index in [`Plan::cells`].
+    pub fn cell_index(&self) -> std::collections::HashMap<IVec3, usize> {
+        self.cells().enumerate().map(|(i, o)| (o, i)).collect()
+    }
+
+    /// The coarse inside tiles alone, as a [`Sampled`] with no leaf and the serial phase's
+    /// counters.
+    pub fn coarse_tiles(&self) -> Sampled {
+        self.finish(Vec::new(), &self.coarse.tiles, self.coarse.counters.clone())
+    }
+
+    fn finish(
+        &self,
+        leaves: Vec<octree::SampledLeaf>,
+        tiles: &[(crate::grid::TileLevel, IVec3)],
+        counters: Counters,
+    ) -> Sampled {
+        let mut phi = Grid::new(f32::INFINITY);
+        let mut color = Grid::new([0.0f32; 3]);
+        let mut part = Grid::new(0i32);
+        for l in leaves {
+            phi.insert_leaf(l.phi);
+            color.insert_leaf(l.color);
+            part.insert_leaf(l.part);
+        }
+        for &(level, o) in tiles {
+            phi.set_tile(level, o, f32::NEG_INFINITY, false);
+        }
+        Sampled {
+            phi,
+            color,
+            part,
+            options: self.options,
+            counters,
+            dense_evaluations: self.dense_evaluations,
+        }
+    }
 }
 
 /// The world position of voxel `ijk` for voxel size `h`.

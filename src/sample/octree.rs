@@ -85,14 +85,24 @@ fn children(origin: IVec3, size: i32) -> impl Iterator<Item = IVec3> {
     (0..8).map(move |k| origin + IVec3::new(k >> 2 & 1, k >> 1 & 1, k & 1) * half)
 }
 
-/// Samples every 4096-cell overlapping the index box `[imin, imax]`, in parallel over the
+/// The serial phase's result: the straddling 128-cells (in descent order) with their pruned
+/// programs, and what the coarse levels decided (inside tiles, counters).
+pub(crate) struct Coarse {
+    /// Straddling 128-cells: (origin, program pruned for the cell).
+    pub work: Vec<(IVec3, Program)>,
+    /// Inside tiles of the coarse levels (4096 and 128).
+    pub tiles: Vec<(TileLevel, IVec3)>,
+    /// Counters of the coarse levels.
+    pub counters: Counters,
+}
+
+/// The serial phase: every 4096-cell overlapping the index box `[imin, imax]`, down to the
 /// straddling 128-cells.
-pub(crate) fn descend(model: &Model, lat: &Lattice, imin: IVec3, imax: IVec3) -> Region {
+pub(crate) fn descend_coarse(model: &Model, lat: &Lattice, imin: IVec3, imax: IVec3) -> Coarse {
     let mut top = Region {
         counters: Counters::new(),
         ..Default::default()
     };
-    // Serial phase: 4096 down to 128.
     let mut work: Vec<(IVec3, Program)> = Vec::new();
     let r0 = imin & IVec3::splat(!4095);
     let r1 = imax & IVec3::splat(!4095);
@@ -111,28 +121,72 @@ pub(crate) fn descend(model: &Model, lat: &Lattice, imin: IVec3, imax: IVec3) ->
             }
         }
     }
-    // Parallel phase: each straddling 128-cell, results kept in the order of `work`.
-    let parts: Vec<Region> = work
+    Coarse {
+        work,
+        tiles: top.tiles,
+        counters: top.counters,
+    }
+}
+
+/// One 128-cell to sample in the parallel phase.
+pub(crate) struct CellJob<'a> {
+    /// The cell's origin.
+    pub origin: IVec3,
+    /// Its pruned program.
+    pub program: &'a Program,
+    /// `None`: the whole cell, counted. `Some(blocks)`: only the leaves within one leaf of
+    /// these 128³ blocks (a halo for them), not counted.
+    pub clip: Option<Vec<IVec3>>,
+}
+
+/// The parallel phase over `jobs`: results merged in the order of `jobs`.
+pub(crate) fn descend_fine(model: &Model, lat: &Lattice, jobs: &[CellJob<'_>]) -> Region {
+    let parts: Vec<Region> = jobs
         .par_iter()
-        .map(|(o, prog)| {
+        .map(|job| {
             let mut r = Region {
                 counters: Counters::new(),
                 ..Default::default()
             };
             let mut ev = Evaluator::new();
             let mut batch = Batch::default();
-            fine(model, lat, *o, 128, prog, &mut r, &mut ev, &mut batch);
-            r.counters.primitive_evaluations += ev.primitive_evaluations;
-            r.counters.supporting_primitives += ev.supporting_primitives;
+            let mut cx = Fine {
+                model,
+                lat,
+                clip: job.clip.as_deref(),
+                ev: &mut ev,
+                batch: &mut batch,
+            };
+            cx.fine(job.origin, 128, job.program, &mut r);
+            if job.clip.is_some() {
+                r.counters = Counters::new();
+                r.tiles.clear();
+            } else {
+                r.counters.primitive_evaluations += ev.primitive_evaluations;
+                r.counters.supporting_primitives += ev.supporting_primitives;
+            }
             r
         })
         .collect();
+    let mut top = Region {
+        counters: Counters::new(),
+        ..Default::default()
+    };
     for p in parts {
         top.leaves.extend(p.leaves);
         top.tiles.extend(p.tiles);
         top.counters.add(&p.counters);
     }
     top
+}
+
+/// Whether the cell `[origin, origin + size)` meets a 128³ block grown by one leaf.
+fn meets_halo(origin: IVec3, size: i32, blocks: &[IVec3]) -> bool {
+    blocks.iter().any(|&b| {
+        let lo = b - IVec3::splat(8);
+        let hi = b + IVec3::splat(128 + 8);
+        (origin.cmplt(hi) & (origin + IVec3::splat(size)).cmpgt(lo)).all()
+    })
 }
 
 fn coarse(
@@ -175,47 +229,55 @@ fn coarse(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn fine(
-    model: &Model,
-    lat: &Lattice,
-    origin: IVec3,
-    size: i32,
-    prog: &Program,
-    out: &mut Region,
-    ev: &mut Evaluator,
-    batch: &mut Batch,
-) {
-    let b = lat.cell_box(origin, size);
-    let cls = if size == 128 {
-        // The coarse phase already classified this cell as straddling and pruned for it.
-        Class::Straddle(Vec::new())
-    } else {
-        classify(model, prog, &b, size as u32, &mut out.counters)
-    };
-    match cls {
-        Class::Outside => {}
-        Class::Inside => {
-            for z in 0..size / 8 {
-                for y in 0..size / 8 {
-                    for x in 0..size / 8 {
-                        out.tiles
-                            .push((TileLevel::Tile8, origin + IVec3::new(x, y, z) * 8));
+/// The parallel phase's context for one 128-cell.
+struct Fine<'a, 'b> {
+    model: &'a Model,
+    lat: &'a Lattice,
+    /// Blocks whose one-leaf halo is wanted (`None`: everything).
+    clip: Option<&'a [IVec3]>,
+    ev: &'b mut Evaluator,
+    batch: &'b mut Batch,
+}
+
+impl Fine<'_, '_> {
+    fn fine(&mut self, origin: IVec3, size: i32, prog: &Program, out: &mut Region) {
+        if let Some(blocks) = self.clip {
+            if !meets_halo(origin, size, blocks) {
+                return;
+            }
+        }
+        let (model, lat) = (self.model, self.lat);
+        let b = lat.cell_box(origin, size);
+        let cls = if size == 128 {
+            // The coarse phase already classified this cell as straddling and pruned for it.
+            Class::Straddle(Vec::new())
+        } else {
+            classify(model, prog, &b, size as u32, &mut out.counters)
+        };
+        match cls {
+            Class::Outside => {}
+            Class::Inside => {
+                for z in 0..size / 8 {
+                    for y in 0..size / 8 {
+                        for x in 0..size / 8 {
+                            out.tiles
+                                .push((TileLevel::Tile8, origin + IVec3::new(x, y, z) * 8));
+                        }
                     }
                 }
             }
-        }
-        Class::Straddle(bounds) => {
-            let p = if bounds.is_empty() {
-                prog.clone()
-            } else {
-                prog.prune_with(model, &bounds)
-            };
-            if size == 8 {
-                leaf(model, lat, origin, &p, out, ev, batch);
-            } else {
-                for c in children(origin, size) {
-                    fine(model, lat, c, size / 2, &p, out, ev, batch);
+            Class::Straddle(bounds) => {
+                let p = if bounds.is_empty() {
+                    prog.clone()
+                } else {
+                    prog.prune_with(model, &bounds)
+                };
+                if size == 8 {
+                    leaf(model, lat, origin, &p, out, self.ev, self.batch);
+                } else {
+                    for c in children(origin, size) {
+                        self.fine(c, size / 2, &p, out);
+                    }
                 }
             }
         }

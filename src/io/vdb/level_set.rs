@@ -123,3 +123,135 @@ pub fn write_level_set(
     }
     write_refs(path, &grids, opts)
 }
+
+/// A tiled [`write_level_set`]: the level set arrives in parts, each a set of whole
+/// internal-16³ nodes (128³ blocks) following the previous parts in VDB file order; each
+/// part's leaf buffers are encoded at once and appended to one spill file per grid next to
+/// the output (`.NAME.tmp<pid>.<grid>`), and only its topology (node and leaf masks, tile
+/// values) stays in memory. [`TiledWriter::finish`] then writes the file, byte for byte the
+/// one [`write_level_set`] writes for the whole level set, and removes the spill files (as
+/// does dropping the writer).
+pub struct TiledWriter {
+    path: std::path::PathBuf,
+    fog: bool,
+    opts: WriteOptions,
+    spill_paths: Vec<std::path::PathBuf>,
+    spilled: Vec<super::write::Spilled>,
+    leaves: usize,
+}
+
+impl TiledWriter {
+    /// A writer of `path` (written with `opts`; with `fog`, a `density` grid too).
+    pub fn new(path: &Path, fog: bool, opts: &WriteOptions) -> std::io::Result<TiledWriter> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let name = path.file_name().ok_or_else(|| {
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "the output path has no file name",
+            )
+        })?;
+        let mut names = vec![("surface", true), ("color", true), ("part", false)];
+        if fog {
+            names.push((FOG_NAME, true));
+        }
+        let mut w = TiledWriter {
+            path: path.to_path_buf(),
+            fog,
+            opts: opts.clone(),
+            spill_paths: Vec::new(),
+            spilled: Vec::new(),
+            leaves: 0,
+        };
+        for (grid, is_real) in names {
+            let p = dir.join(format!(
+                ".{}.tmp{}.{grid}",
+                name.to_string_lossy(),
+                std::process::id()
+            ));
+            let f = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(true)
+                .open(&p)?;
+            w.spill_paths.push(p);
+            w.spilled.push(super::write::Spilled::new(f, opts, is_real));
+        }
+        Ok(w)
+    }
+
+    /// Adds a part: a level set holding only whole internal-16³ nodes (no tile above that
+    /// level), all after those of the previous parts in file order.
+    pub fn add(&mut self, part: &LevelSet) -> std::io::Result<()> {
+        self.spilled[0].add(&part.surface)?;
+        self.spilled[1].add(&part.color)?;
+        self.spilled[2].add(&part.part)?;
+        if self.fog {
+            self.spilled[3].add(&density_from_level_set(&part.surface))?;
+        }
+        self.leaves += part.surface.leaf_count();
+        Ok(())
+    }
+
+    /// Leaves added so far (of the surface grid).
+    pub fn leaf_count(&self) -> usize {
+        self.leaves
+    }
+
+    /// Bytes of topology held in memory.
+    pub fn topology_bytes(&self) -> usize {
+        self.spilled.iter().map(|s| s.topology_bytes()).sum()
+    }
+
+    /// Writes the file: `coarse` is the level set of everything above the internal-16³
+    /// level (the narrow band of [`crate::sample::Plan::coarse_tiles`]: inside tiles of 128³
+    /// and 4096³ voxels, no leaf), with the voxel size and band of the parts.
+    pub fn finish(mut self, mut coarse: LevelSet) -> Result<(), VdbError> {
+        for o in self.spilled[0].node16_origins() {
+            coarse.surface.touch_internal16(o);
+        }
+        for o in self.spilled[1].node16_origins() {
+            coarse.color.touch_internal16(o);
+        }
+        for o in self.spilled[2].node16_origins() {
+            coarse.part.touch_internal16(o);
+        }
+        let density = self.fog.then(|| density_from_level_set(&coarse.surface));
+        let t = VdbTransform::uniform(coarse.voxel_size);
+        let mk = |name, class, data| VdbGridRef {
+            name,
+            class,
+            transform: t,
+            data,
+            metadata: &[],
+        };
+        let mut grids = vec![
+            mk(
+                "surface",
+                GridClass::LevelSet,
+                GridDataRef::Float(&coarse.surface),
+            ),
+            mk(
+                "color",
+                GridClass::Unknown,
+                GridDataRef::Vec3(&coarse.color),
+            ),
+            mk("part", GridClass::Unknown, GridDataRef::Int(&coarse.part)),
+        ];
+        if let Some(d) = &density {
+            grids.push(mk(FOG_NAME, GridClass::FogVolume, GridDataRef::Float(d)));
+        }
+        super::write::write_spilled(&self.path, &grids, &mut self.spilled, &self.opts)
+    }
+}
+
+impl Drop for TiledWriter {
+    fn drop(&mut self) {
+        for p in &self.spill_paths {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}

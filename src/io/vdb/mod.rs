@@ -47,7 +47,9 @@ use std::path::Path;
 
 use crate::grid::Grid;
 
-pub use level_set::{FOG_NAME, density_from_level_set, level_set_grids, write_level_set};
+pub use level_set::{
+    FOG_NAME, TiledWriter, density_from_level_set, level_set_grids, write_level_set,
+};
 pub use meta::MetaValue;
 pub use read::{read, read_bytes};
 pub use transform::VdbTransform;

@@ -12,6 +12,8 @@ use super::{
     CREATOR, FILE_VERSION, GridDataRef, VdbError, VdbGrid, VdbGridRef, WriteOptions,
     compression_to_string,
 };
+use glam::IVec3;
+
 use crate::grid::{Grid, LEAF_SIZE};
 
 /// The library version written in the header: the OpenVDB release whose format Whorl
@@ -151,6 +153,17 @@ fn write_unchecked<W: Write + Seek>(
     grids: &[VdbGridRef<'_>],
     opts: &WriteOptions,
 ) -> io::Result<()> {
+    write_parts(w, grids, opts, None)
+}
+
+/// The whole file, grids already validated; with `spilled` (one per grid), each grid's
+/// internal-16³ nodes and leaf buffers come from it (see [`Spilled`]).
+fn write_parts<W: Write + Seek>(
+    w: &mut W,
+    grids: &[VdbGridRef<'_>],
+    opts: &WriteOptions,
+    mut spilled: Option<&mut [Spilled]>,
+) -> io::Result<()> {
     let base = w.stream_position()?;
     let mut out = Out {
         w,
@@ -171,11 +184,12 @@ fn write_unchecked<W: Write + Seek>(
     o.write_all(&(grids.len() as i32).to_le_bytes())?;
     let names = unique_names(grids);
     let mut buf = EncodeBuffers::default();
-    for (g, unique) in grids.iter().zip(&names) {
+    for (k, (g, unique)) in grids.iter().zip(&names).enumerate() {
+        let sp = spilled.as_deref_mut().map(|s| &mut s[k]);
         match g.data {
-            GridDataRef::Float(t) => write_grid(o, g, unique, t, opts, &mut buf)?,
-            GridDataRef::Vec3(t) => write_grid(o, g, unique, t, opts, &mut buf)?,
-            GridDataRef::Int(t) => write_grid(o, g, unique, t, opts, &mut buf)?,
+            GridDataRef::Float(t) => write_grid(o, g, unique, t, opts, &mut buf, sp)?,
+            GridDataRef::Vec3(t) => write_grid(o, g, unique, t, opts, &mut buf, sp)?,
+            GridDataRef::Int(t) => write_grid(o, g, unique, t, opts, &mut buf, sp)?,
         }
     }
     let uuid = uuid_string(out.hash);
@@ -243,6 +257,7 @@ fn write_grid<W: Write + Seek, T: VdbValue>(
     grid: &Grid<T>,
     opts: &WriteOptions,
     buf: &mut EncodeBuffers,
+    mut spilled: Option<&mut Spilled>,
 ) -> io::Result<()> {
     let half = opts.half && T::IS_REAL;
     let flags = opts.compression.flags();
@@ -257,11 +272,24 @@ fn write_grid<W: Write + Seek, T: VdbValue>(
     o.write_all(&[0u8; 24])?;
     let grid_pos = o.pos;
     o.write_all(&flags.to_le_bytes())?;
-    write_grid_meta(o, g, grid, flags, half)?;
+    write_grid_meta(o, g, grid, flags, half, spilled.as_deref())?;
     g.transform.write(o)?;
-    write_topology(o, grid, flags, half, buf)?;
+    write_topology(
+        o,
+        grid,
+        flags,
+        half,
+        buf,
+        spilled.as_deref().map(|s| &s.node16[..]),
+    )?;
     let block_pos = o.pos;
-    write_buffers(o, grid, flags, half, buf)?;
+    match spilled.as_deref_mut() {
+        Some(s) => {
+            s.buffers.seek(SeekFrom::Start(0))?;
+            io::copy(&mut s.buffers, o)?;
+        }
+        None => write_buffers(o, grid, flags, half, buf)?,
+    }
     let end_pos = o.pos;
     let mut offsets = [0u8; 24];
     offsets[..8].copy_from_slice(&(grid_pos as i64).to_le_bytes());
@@ -277,9 +305,15 @@ fn write_grid_meta<W: Write + Seek, T: VdbValue>(
     grid: &Grid<T>,
     flags: u32,
     half: bool,
+    spilled: Option<&Spilled>,
 ) -> io::Result<()> {
-    let (lo, hi) = grid
-        .active_bbox()
+    let mut bbox = grid.active_bbox();
+    let mut count = grid.active_voxel_count();
+    if let Some(s) = spilled {
+        bbox = union_bbox(bbox, s.bbox);
+        count += s.active_voxels;
+    }
+    let (lo, hi) = bbox
         .map(|(a, b)| (a.to_array(), b.to_array()))
         .unwrap_or(([i32::MAX; 3], [i32::MIN; 3]));
     let computed = [
@@ -289,7 +323,7 @@ fn write_grid_meta<W: Write + Seek, T: VdbValue>(
         ("file_bbox_max", MetaValue::Vec3i(hi)),
         (
             "file_voxel_count",
-            MetaValue::Int64(i64::try_from(grid.active_voxel_count()).unwrap_or(i64::MAX)),
+            MetaValue::Int64(i64::try_from(count).unwrap_or(i64::MAX)),
         ),
         (
             "file_compression",
@@ -330,8 +364,10 @@ fn write_topology<W: Write, T: VdbValue>(
     flags: u32,
     half: bool,
     buf: &mut EncodeBuffers,
+    node16: Option<&[(IVec3, Vec<u8>)]>,
 ) -> io::Result<()> {
     let q = |v: T| if half { v.truncate_half() } else { v };
+    let mut next16 = 0usize;
     let bg = grid.background();
     let mut b = Vec::with_capacity(64);
     o.write_all(&1i32.to_le_bytes())?; // buffer count
@@ -371,26 +407,159 @@ fn write_topology<W: Write, T: VdbValue>(
             buf,
         )?;
         for (_, n16) in n32.children() {
-            let child_mask = n16.child_mask();
-            let value_mask = n16.value_mask();
-            write_mask(o, child_mask)?;
-            write_mask(o, &value_mask)?;
-            n16.slot_values(&mut slots);
-            write_values(
-                o,
-                &slots,
-                &value_mask,
-                Some(child_mask),
-                bg,
-                flags,
-                half,
-                buf,
-            )?;
-            for (_, leaf) in n16.children() {
-                write_mask(o, leaf.value_mask())?;
+            match node16 {
+                Some(stored) => {
+                    let (origin, bytes) = stored.get(next16).ok_or_else(|| {
+                        io::Error::other("tiled write: fewer stored internal nodes than nodes")
+                    })?;
+                    if *origin != n16.origin() {
+                        return Err(io::Error::other(format!(
+                            "tiled write: internal node {origin} stored where {} belongs",
+                            n16.origin()
+                        )));
+                    }
+                    o.write_all(bytes)?;
+                    next16 += 1;
+                }
+                None => write_node16(o, &n16, bg, flags, half, buf, &mut slots)?,
             }
         }
     }
+    if let Some(stored) = node16 {
+        if next16 != stored.len() {
+            return Err(io::Error::other(
+                "tiled write: stored internal nodes missing from the topology",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The topology of one internal-16³ node: masks, slot values and its leaves' value masks.
+fn write_node16<W: Write, T: VdbValue>(
+    o: &mut W,
+    n16: &crate::grid::Internal16Ref<'_, T>,
+    bg: T,
+    flags: u32,
+    half: bool,
+    buf: &mut EncodeBuffers,
+    slots: &mut Vec<T>,
+) -> io::Result<()> {
+    let child_mask = n16.child_mask();
+    let value_mask = n16.value_mask();
+    write_mask(o, child_mask)?;
+    write_mask(o, &value_mask)?;
+    n16.slot_values(slots);
+    write_values(
+        o,
+        slots,
+        &value_mask,
+        Some(child_mask),
+        bg,
+        flags,
+        half,
+        buf,
+    )?;
+    for (_, leaf) in n16.children() {
+        write_mask(o, leaf.value_mask())?;
+    }
+    Ok(())
+}
+
+/// The union of two optional inclusive boxes.
+fn union_bbox(a: Option<(IVec3, IVec3)>, b: Option<(IVec3, IVec3)>) -> Option<(IVec3, IVec3)> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some((a.0.min(b.0), a.1.max(b.1))),
+        (a, None) => a,
+        (None, b) => b,
+    }
+}
+
+/// One grid of a tiled write, gathered part by part ([`Spilled::add`]): the topology of its
+/// internal-16³ nodes and the encoded buffers of their leaves (in a spill file), in VDB file
+/// order, with the active-voxel statistics of what was added. The file is then written by
+/// [`write_spilled`] from a *skeleton* grid that holds the tiles above the internal-16³ level
+/// and an empty internal-16³ node for each one added: the bytes are those [`write`] gives for
+/// the whole grid.
+pub(crate) struct Spilled {
+    /// (origin, topology bytes) of each internal-16³ node, in file order.
+    node16: Vec<(IVec3, Vec<u8>)>,
+    /// The encoded leaf buffers, in file order.
+    buffers: std::fs::File,
+    /// Active bounding box of what was added.
+    bbox: Option<(IVec3, IVec3)>,
+    /// Active voxels of what was added.
+    active_voxels: u64,
+    flags: u32,
+    half: bool,
+}
+
+impl Spilled {
+    /// An empty part list spilling its leaf buffers to `buffers` (a new, empty file), to be
+    /// written with `opts`; `is_real` as [`VdbValue::IS_REAL`] of the grid's value type.
+    pub(crate) fn new(buffers: std::fs::File, opts: &WriteOptions, is_real: bool) -> Spilled {
+        Spilled {
+            node16: Vec::new(),
+            buffers,
+            bbox: None,
+            active_voxels: 0,
+            flags: opts.compression.flags(),
+            half: opts.half && is_real,
+        }
+    }
+
+    /// Adds every internal-16³ node of `part` (which must follow the nodes added before in
+    /// file order and hold nothing above the internal-16³ level but its nodes' parents; its
+    /// background is the whole grid's).
+    pub(crate) fn add<T: VdbValue>(&mut self, part: &Grid<T>) -> io::Result<()> {
+        let bg = part.background();
+        let mut buf = EncodeBuffers::default();
+        let mut slots = Vec::new();
+        for n32 in part.root_children() {
+            for (_, n16) in n32.children() {
+                let mut bytes = Vec::new();
+                write_node16(
+                    &mut bytes, &n16, bg, self.flags, self.half, &mut buf, &mut slots,
+                )?;
+                self.node16.push((n16.origin(), bytes));
+            }
+        }
+        let mut w = io::BufWriter::new(&mut self.buffers);
+        write_buffers(&mut w, part, self.flags, self.half, &mut buf)?;
+        w.flush()?;
+        drop(w);
+        self.bbox = union_bbox(self.bbox, part.active_bbox());
+        self.active_voxels += part.active_voxel_count();
+        Ok(())
+    }
+
+    /// Origins of the internal-16³ nodes added, in file order.
+    pub(crate) fn node16_origins(&self) -> impl Iterator<Item = IVec3> + '_ {
+        self.node16.iter().map(|(o, _)| *o)
+    }
+
+    /// Bytes of topology held in memory.
+    pub(crate) fn topology_bytes(&self) -> usize {
+        self.node16.iter().map(|(_, b)| b.len() + 24).sum()
+    }
+}
+
+/// Writes `skeletons` (see [`Spilled`]) with their parts `spilled` (one per grid) to `path`,
+/// atomically; the bytes are those of [`write_refs`] for the whole grids.
+pub(crate) fn write_spilled(
+    path: &Path,
+    skeletons: &[VdbGridRef<'_>],
+    spilled: &mut [Spilled],
+    opts: &WriteOptions,
+) -> Result<(), VdbError> {
+    validate(skeletons)?;
+    if spilled.len() != skeletons.len() {
+        return Err(VdbError::InvalidGrid {
+            grid: String::new(),
+            what: "one spilled part list per grid is needed".into(),
+        });
+    }
+    crate::io::write_atomic(path, |w| write_parts(w, skeletons, opts, Some(spilled)))?;
     Ok(())
 }
 
