@@ -21,7 +21,7 @@ use glam::IVec3;
 use crate::blobtree::Model;
 use crate::grid::{Grid, GridValue, TileLevel, internal32_offset, internal32_origin};
 use crate::io::vdb::TiledWriter;
-use crate::level_set::{LevelSet, NarrowBandOptions, narrow_band};
+use crate::level_set::{LevelSet, NarrowBandOptions, narrow_band, narrow_band_blocks};
 use crate::sample::{Counters, Plan};
 
 /// Estimated peak bytes of the untiled build per straddling 128³ cell (sampler grids,
@@ -58,7 +58,7 @@ pub struct TiledStats {
     pub tiles: usize,
     /// Cells per tile.
     pub tile_blocks: usize,
-    /// Largest leaf count of a tile's narrow band (own leaves and halo).
+    /// Largest leaf count of a tile's sampled grid (own leaves and halo).
     pub max_tile_leaves: usize,
     /// Bytes of topology held at the end.
     pub topology_bytes: usize,
@@ -123,9 +123,10 @@ pub fn build_tiled(
         st.sample_seconds += t.elapsed().as_secs_f64();
         st.counters.add(&s.counters);
         let t = Instant::now();
-        let mut ls: LevelSet = narrow_band(s, nb);
-        st.max_tile_leaves = st.max_tile_leaves.max(ls.surface.leaf_count());
+        st.max_tile_leaves = st.max_tile_leaves.max(s.phi.leaf_count());
         let own_set: HashSet<IVec3> = own.iter().map(|&i| cells[i]).collect();
+        let mut ls: LevelSet = narrow_band_blocks(s, nb, &own_set);
+        // Already so; kept as a guard of the writer's order.
         keep_own(&mut ls.surface, &own_set);
         keep_own(&mut ls.color, &own_set);
         keep_own(&mut ls.part, &own_set);

@@ -5,7 +5,8 @@
 //! few voxels away (the march's dependency chains are at most about W·√3 steps long), so a
 //! halo of 8 voxels gives each block the values a global march would give. Each block's
 //! result depends only on the input values of the block and its halo, never on scheduling:
-//! the output is identical at any thread count.
+//! the output is identical at any thread count. Marching only some blocks (`only`) leaves the
+//! others' values as they were.
 
 use fast_marching::{Domain, Marcher, Options};
 use glam::IVec3;
@@ -57,6 +58,7 @@ pub(crate) fn redistance_blocks<T: crate::grid::GridValue>(
     grid: &Grid<T>,
     arrays: Arrays<'_>,
     fm: &Options,
+    only: Option<&std::collections::HashSet<IVec3>>,
 ) {
     // Leaves grouped by their internal-16³ node, blocks in sorted order, leaves in index order.
     let mut keyed: Vec<(IVec3, usize)> = (0..grid.leaf_count())
@@ -67,7 +69,9 @@ pub(crate) fn redistance_blocks<T: crate::grid::GridValue>(
     let mut s = 0;
     for i in 1..=keyed.len() {
         if i == keyed.len() || keyed[i].0 != keyed[s].0 {
-            blocks.push((s, i));
+            if only.is_none_or(|b| b.contains(&keyed[s].0)) {
+                blocks.push((s, i));
+            }
             s = i;
         }
     }

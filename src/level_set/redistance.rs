@@ -35,6 +35,33 @@ impl Default for NarrowBandOptions {
 /// Assumes what the sampler guarantees: every voxel within band·h of the surface lies in a
 /// leaf and was evaluated; voxels it did not evaluate hold ±∞ by side.
 pub fn narrow_band(s: Sampled, opts: &NarrowBandOptions) -> LevelSet {
+    narrow_band_of(s, opts, None)
+}
+
+/// [`narrow_band`] of the 128³ blocks (internal-16³ nodes) whose origins are in `only`
+/// alone: the leaves of the other blocks are read by the march (as the halo of these) but
+/// left out of the result, which holds no tile of the sampler but those of these blocks.
+/// Each block's leaves are those [`narrow_band`] gives (blocked marching, see `blocks`).
+pub fn narrow_band_blocks(
+    s: Sampled,
+    opts: &NarrowBandOptions,
+    only: &std::collections::HashSet<glam::IVec3>,
+) -> LevelSet {
+    narrow_band_of(
+        s,
+        &NarrowBandOptions {
+            blocked: true,
+            ..*opts
+        },
+        Some(only),
+    )
+}
+
+fn narrow_band_of(
+    s: Sampled,
+    opts: &NarrowBandOptions,
+    only: Option<&std::collections::HashSet<glam::IVec3>>,
+) -> LevelSet {
     let h = s.options.voxel_size;
     let bg = (s.options.band * h) as f32;
     let Sampled {
@@ -68,6 +95,7 @@ pub fn narrow_band(s: Sampled, opts: &NarrowBandOptions) -> LevelSet {
                 part: &mut prt,
             },
             &fm,
+            only,
         );
     } else {
         let domain = SparseDomain::new(&phi);
@@ -77,6 +105,10 @@ pub fn narrow_band(s: Sampled, opts: &NarrowBandOptions) -> LevelSet {
     let leaves: Vec<(Option<Box<Leaf<f32>>>, bool)> = (0..phi.leaf_count())
         .into_par_iter()
         .map(|li| {
+            let origin = phi.leaf(li).origin();
+            if only.is_some_and(|b| !b.contains(&crate::grid::internal16_origin(origin))) {
+                return (None, false);
+            }
             let src = &values[li * LEAF_SIZE..(li + 1) * LEAF_SIZE];
             let mut vals = [0.0f32; LEAF_SIZE];
             let mut mask = LeafMask::default();
@@ -91,7 +123,6 @@ pub fn narrow_band(s: Sampled, opts: &NarrowBandOptions) -> LevelSet {
                     all_inside &= v < 0.0;
                 }
             }
-            let origin = phi.leaf(li).origin();
             if mask.is_empty() {
                 (None, all_inside)
             } else {
@@ -105,7 +136,10 @@ pub fn narrow_band(s: Sampled, opts: &NarrowBandOptions) -> LevelSet {
     // Inside tiles of the sampler (−∞ tiles) become −background tiles.
     for level in TileLevel::ALL {
         for t in phi.tiles(level) {
-            if t.tile.value < 0.0 {
+            let own = only.is_none_or(|b| {
+                level == TileLevel::Tile8 && b.contains(&crate::grid::internal16_origin(t.origin))
+            });
+            if t.tile.value < 0.0 && own {
                 surface.set_tile(t.level, t.origin, -bg, false);
             }
         }
