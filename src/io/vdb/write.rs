@@ -257,7 +257,7 @@ fn write_grid<W: Write + Seek, T: VdbValue>(
     grid: &Grid<T>,
     opts: &WriteOptions,
     buf: &mut EncodeBuffers,
-    mut spilled: Option<&mut Spilled>,
+    spilled: Option<&mut Spilled>,
 ) -> io::Result<()> {
     let half = opts.half && T::IS_REAL;
     let flags = opts.compression.flags();
@@ -283,7 +283,7 @@ fn write_grid<W: Write + Seek, T: VdbValue>(
         spilled.as_deref().map(|s| &s.node16[..]),
     )?;
     let block_pos = o.pos;
-    match spilled.as_deref_mut() {
+    match spilled {
         Some(s) => {
             s.buffers.seek(SeekFrom::Start(0))?;
             io::copy(&mut s.buffers, o)?;
