@@ -29,18 +29,21 @@ use crate::sample::{Counters, Plan};
 /// resolution 1024, see README "Large runs").
 pub const BYTES_PER_CELL: u64 = 24 << 20;
 
-/// Estimated peak bytes not proportional to the cells (the program, thread stacks, …).
-pub const BASE_BYTES: u64 = 64 << 20;
+/// Estimated peak bytes not proportional to the cells (the plan's programs, the topology,
+/// buffers, thread stacks; `murex` at resolution 1024 with one cell per tile peaks at 171 MiB).
+pub const BASE_BYTES: u64 = 192 << 20;
 
 /// Estimated peak bytes of the untiled build of `plan`.
 pub fn untiled_peak_estimate(plan: &Plan) -> u64 {
     BASE_BYTES + plan.cells().len() as u64 * BYTES_PER_CELL
 }
 
-/// The largest tile (in cells, at least 1) whose estimated peak, with its halo (up to about
-/// twice the cells for a thin run of cells), fits `max_memory` bytes.
+/// The largest tile (in cells, at least 1) whose estimated peak fits `max_memory` bytes: a
+/// tile's cell costs about 3 × [`BYTES_PER_CELL`] with its share of the halo (the halo's
+/// leaves are sampled and held; `murex` at resolution 1024 measured ≈ 63 MiB per cell of a
+/// 9-cell tile).
 pub fn tile_blocks_for(max_memory: u64) -> usize {
-    let per = 2 * BYTES_PER_CELL;
+    let per = 3 * BYTES_PER_CELL;
     (max_memory.saturating_sub(BASE_BYTES) / per).max(1) as usize
 }
 
