@@ -96,7 +96,14 @@ fn blender_reads_the_grids_and_meshes_the_surface() {
     for half in [false, true] {
         let file = dir.path().join(if half { "h.vdb" } else { "f.vdb" });
         let f = file.to_str().unwrap();
-        let mut args = vec!["build", "volumes/textured-blend.ron", "--res", "96", "-o", f];
+        let mut args = vec![
+            "build",
+            "volumes/textured-blend.ron",
+            "--res",
+            "96",
+            "-o",
+            f,
+        ];
         args.push("--fog");
         if half {
             args.push("--half");
