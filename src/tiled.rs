@@ -103,13 +103,15 @@ fn keep_own<T: GridValue>(grid: &mut Grid<T>, own: &HashSet<IVec3>) {
 
 /// Builds `plan` tile by tile (`tile_blocks` cells per tile) into `writer`, then writes the
 /// file. The bytes are those of [`crate::io::vdb::write_level_set`] on the untiled
-/// [`narrow_band`] of [`crate::sample::sample`].
+/// [`narrow_band`] of [`crate::sample::sample`]. `on_tile(done, total)` is called after each
+/// tile (for progress).
 pub fn build_tiled(
     model: &Model,
     plan: &Plan,
     nb: &NarrowBandOptions,
     tile_blocks: usize,
     mut writer: TiledWriter,
+    on_tile: &mut dyn FnMut(usize, usize),
 ) -> Result<TiledStats, crate::io::vdb::VdbError> {
     let tile_blocks = tile_blocks.max(1);
     let cells: Vec<IVec3> = plan.cells().collect();
@@ -120,6 +122,7 @@ pub fn build_tiled(
         tile_blocks,
         ..Default::default()
     };
+    let total = order.len().div_ceil(tile_blocks);
     for own in order.chunks(tile_blocks) {
         let t = Instant::now();
         let s = plan.sample_tile(model, own, &index);
@@ -140,6 +143,7 @@ pub fn build_tiled(
         writer.add(&ls)?;
         st.write_seconds += t.elapsed().as_secs_f64();
         st.tiles += 1;
+        on_tile(st.tiles, total);
     }
     let t = Instant::now();
     let coarse = narrow_band(plan.coarse_tiles(), nb);

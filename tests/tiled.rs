@@ -45,7 +45,7 @@ fn library_files(dir: &Path, name: &str, res: u32, ks: &[usize], fog: bool, half
     for &k in ks {
         let path = dir.join(format!("{name}-k{k}.vdb"));
         let w = TiledWriter::new(&path, fog, &wopts).unwrap();
-        let st = whorl::tiled::build_tiled(&m, &p, &nb, k, w).unwrap();
+        let st = whorl::tiled::build_tiled(&m, &p, &nb, k, w, &mut |_, _| {}).unwrap();
         assert_eq!(st.counters, counters, "{name} k={k}: counters add up");
         assert_eq!(st.active_voxels, ls.surface.active_voxel_count());
         assert_eq!(st.leaf_count, ls.surface.leaf_count());
@@ -221,8 +221,13 @@ fn a_killed_tiled_build_leaves_no_partial_output() {
         let n = e.unwrap().file_name().to_string_lossy().into_owned();
         assert!(n.starts_with(".big.vdb.tmp"), "unexpected file {n}");
     }
-    // A finished run removes its spill files.
-    let small = dir.path().join("small.vdb");
+    // The next tiled build of the same output removes the killed run's spill files (its
+    // process is gone) but not those of a running process (this test's), and leaves none of
+    // its own.
+    let live = dir
+        .path()
+        .join(format!(".big.vdb.tmp{}.surface", std::process::id()));
+    std::fs::write(&live, b"in use").unwrap();
     let r = whorl(&[
         "build",
         "helix-100",
@@ -231,11 +236,15 @@ fn a_killed_tiled_build_leaves_no_partial_output() {
         "--tile-blocks",
         "1",
         "-o",
-        small.to_str().unwrap(),
+        out.to_str().unwrap(),
     ]);
     ok(&r);
-    for e in std::fs::read_dir(dir.path()).unwrap() {
-        let n = e.unwrap().file_name().to_string_lossy().into_owned();
-        assert!(!n.starts_with(".small"), "left over: {n}");
-    }
+    assert!(out.is_file());
+    let mut left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    let live_name = live.file_name().unwrap().to_string_lossy().into_owned();
+    assert_eq!(left, vec![live_name, "big.vdb".to_string()]);
 }

@@ -298,7 +298,7 @@ fn run_job(
     // A previous run of this job that was killed may have left temporaries: remove them, and
     // the old manifest, which no longer describes the outputs once any of them is rewritten.
     for p in outputs.iter().chain([&manifest_path]) {
-        remove_stale_temporaries(p);
+        crate::io::remove_stale_temporaries(p);
     }
     let _ = std::fs::remove_file(&manifest_path);
 
@@ -399,27 +399,6 @@ fn is_complete(manifest: &Path, hash: &str, outputs: &[PathBuf]) -> bool {
         return false;
     };
     m.input_hash == hash && outputs.iter().all(|p| p.is_file())
-}
-
-/// Removes `.NAME.tmp*` files that an interrupted atomic write of `path` left behind.
-fn remove_stale_temporaries(path: &Path) {
-    let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else {
-        return;
-    };
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
-    let prefix = format!(".{}.tmp", name.to_string_lossy());
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for e in entries.flatten() {
-        if e.file_name().to_string_lossy().starts_with(&prefix) {
-            let _ = std::fs::remove_file(e.path());
-        }
-    }
 }
 
 /// A 64-bit FNV-1a hash of the job's settings, Whorl's version and the scene file, as hex.

@@ -308,10 +308,19 @@ fn build(a: &Args) -> Result<()> {
             half: a.half,
             ..Default::default()
         };
+        crate::io::remove_stale_temporaries(path);
         let writer = crate::io::vdb::TiledWriter::new(path, a.fog, &wopts)
             .with_context(|| format!("cannot write {}", path.display()))?;
-        let st = crate::tiled::build_tiled(&model, &plan, &NarrowBandOptions::default(), k, writer)
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        let mut progress = TileProgress::new(&src.name);
+        let st = crate::tiled::build_tiled(
+            &model,
+            &plan,
+            &NarrowBandOptions::default(),
+            k,
+            writer,
+            &mut |done, total| progress.tile(done, total),
+        )
+        .with_context(|| format!("cannot write {}", path.display()))?;
         let t_plan = t1.elapsed().as_secs_f64()
             - st.sample_seconds
             - st.level_set_seconds
@@ -499,4 +508,51 @@ fn build(a: &Args) -> Result<()> {
         super::write_json(path, &report)?;
     }
     Ok(())
+}
+
+/// Progress of a tiled build: an indicatif bar with an ETA on a terminal, a plain line per
+/// tile otherwise (which `whorl batch` shows as the job's progress).
+struct TileProgress {
+    name: String,
+    bar: Option<indicatif::ProgressBar>,
+    start: Instant,
+}
+
+impl TileProgress {
+    fn new(name: &str) -> TileProgress {
+        use std::io::IsTerminal;
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = indicatif::ProgressBar::new(0);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:30}] {pos}/{len} tiles, ETA {eta} {msg}",
+                )
+                .expect("a valid template")
+                .progress_chars("=> "),
+            );
+            b
+        });
+        TileProgress {
+            name: name.to_string(),
+            bar,
+            start: Instant::now(),
+        }
+    }
+
+    fn tile(&mut self, done: usize, total: usize) {
+        match &self.bar {
+            Some(b) => {
+                b.set_length(total as u64);
+                b.set_position(done as u64);
+                if done == total {
+                    b.finish_and_clear();
+                }
+            }
+            None => eprintln!(
+                "{}: tile {done}/{total} ({:.1} s)",
+                self.name,
+                self.start.elapsed().as_secs_f64()
+            ),
+        }
+    }
 }
