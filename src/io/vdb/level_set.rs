@@ -92,16 +92,10 @@ pub fn level_set_grids(ls: &LevelSet, fog: bool) -> Vec<VdbGrid> {
     grids
 }
 
-/// Writes the grids of [`level_set_grids`] to `path` (atomically) without copying the
-/// level set's grids.
-pub fn write_level_set(
-    path: &Path,
-    ls: &LevelSet,
-    fog: bool,
-    opts: &WriteOptions,
-) -> Result<(), VdbError> {
+/// The grids Whorl writes for a level set, borrowed: `surface`, `color`, `part`, and
+/// `density` when given, all with the level set's uniform transform.
+fn level_set_refs<'a>(ls: &'a LevelSet, density: Option<&'a Grid<f32>>) -> Vec<VdbGridRef<'a>> {
     let t = VdbTransform::uniform(ls.voxel_size);
-    let density = fog.then(|| density_from_level_set(&ls.surface));
     let mk = |name, class, data| VdbGridRef {
         name,
         class,
@@ -118,9 +112,22 @@ pub fn write_level_set(
         mk("color", GridClass::Unknown, GridDataRef::Vec3(&ls.color)),
         mk("part", GridClass::Unknown, GridDataRef::Int(&ls.part)),
     ];
-    if let Some(d) = &density {
+    if let Some(d) = density {
         grids.push(mk(FOG_NAME, GridClass::FogVolume, GridDataRef::Float(d)));
     }
+    grids
+}
+
+/// Writes the grids of [`level_set_grids`] to `path` (atomically) without copying the
+/// level set's grids.
+pub fn write_level_set(
+    path: &Path,
+    ls: &LevelSet,
+    fog: bool,
+    opts: &WriteOptions,
+) -> Result<(), VdbError> {
+    let density = fog.then(|| density_from_level_set(&ls.surface));
+    let grids = level_set_refs(ls, density.as_ref());
     write_refs(path, &grids, opts)
 }
 
@@ -220,30 +227,7 @@ impl TiledWriter {
             coarse.part.touch_internal16(o);
         }
         let density = self.fog.then(|| density_from_level_set(&coarse.surface));
-        let t = VdbTransform::uniform(coarse.voxel_size);
-        let mk = |name, class, data| VdbGridRef {
-            name,
-            class,
-            transform: t,
-            data,
-            metadata: &[],
-        };
-        let mut grids = vec![
-            mk(
-                "surface",
-                GridClass::LevelSet,
-                GridDataRef::Float(&coarse.surface),
-            ),
-            mk(
-                "color",
-                GridClass::Unknown,
-                GridDataRef::Vec3(&coarse.color),
-            ),
-            mk("part", GridClass::Unknown, GridDataRef::Int(&coarse.part)),
-        ];
-        if let Some(d) = &density {
-            grids.push(mk(FOG_NAME, GridClass::FogVolume, GridDataRef::Float(d)));
-        }
+        let grids = level_set_refs(&coarse, density.as_ref());
         super::write::write_spilled(&self.path, &grids, &mut self.spilled, &self.opts)
     }
 }
