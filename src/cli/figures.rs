@@ -4,8 +4,8 @@
 //! Each panel is a model set-up of [`crate::models::murex::figure_models_with`] (or any
 //! built-in model, by name), sampled at `--res`, rendered at `--panel-width` with the
 //! figure's own view, and framed on its own surface. The figures and their panels are the
-//! table [`FIGURES`]; figure 10.1 (the sea anemone) is added there as one more row once
-//! the anemone is a built-in model (its panel is then found by its built-in name).
+//! table [`FIGURES`]; figure 10.1's panel is the contact pair `anemone`, sampled and fitted
+//! to its rock by contact as `whorl build anemone` does.
 
 use std::path::PathBuf;
 use std::time::Instant;

@@ -42,12 +42,16 @@ where
 }
 
 /// Removes the temporaries (`.NAME.tmp<pid>`, and a tiled build's `.NAME.tmp<pid>.<grid>`
-/// spill files) that an interrupted write of `path` left behind: those whose process is no
-/// longer running (on systems without `/proc`, every one).
+/// spill files, grid one of `surface`, `color`, `part`, `density`) that an interrupted write
+/// of `path` left behind: only names of exactly that form whose process is no longer running.
+/// Without `/proc` (where liveness cannot be checked) nothing is removed.
 pub fn remove_stale_temporaries(path: &Path) {
     let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else {
         return;
     };
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
     let dir = if dir.as_os_str().is_empty() {
         Path::new(".")
     } else {
@@ -57,15 +61,19 @@ pub fn remove_stale_temporaries(path: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
-    let proc_fs = Path::new("/proc/self").exists();
     for e in entries.flatten() {
         let file = e.file_name().to_string_lossy().into_owned();
         let Some(rest) = file.strip_prefix(&prefix) else {
             continue;
         };
-        let pid: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
-        let alive = proc_fs && !pid.is_empty() && Path::new("/proc").join(&pid).exists();
-        if !alive {
+        let (pid, grid) = match rest.split_once('.') {
+            Some((p, g)) => (p, Some(g)),
+            None => (rest, None),
+        };
+        let ours = !pid.is_empty()
+            && pid.bytes().all(|b| b.is_ascii_digit())
+            && grid.is_none_or(|g| ["surface", "color", "part", "density"].contains(&g));
+        if ours && !Path::new("/proc").join(pid).exists() {
             let _ = std::fs::remove_file(e.path());
         }
     }
@@ -74,6 +82,34 @@ pub fn remove_stale_temporaries(path: &Path) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stale_temporaries_of_dead_processes_only() {
+        let dir = tempfile::tempdir().unwrap();
+        // 9999999 is above Linux's largest pid (2^22), so never a running process.
+        let dead = [".a.vdb.tmp9999999", ".a.vdb.tmp9999999.surface"];
+        let own = format!(".a.vdb.tmp{}.color", std::process::id());
+        let keep = [
+            "a.vdb",
+            ".a.vdb.tmp~",
+            ".a.vdb.tmp9999999.bak",
+            ".a.vdb.tmp.swp",
+            ".b.vdb.tmp9999999",
+            own.as_str(),
+        ];
+        for f in dead.iter().chain(&keep) {
+            std::fs::write(dir.path().join(f), b"x").unwrap();
+        }
+        remove_stale_temporaries(&dir.path().join("a.vdb"));
+        let mut left: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        let mut want: Vec<String> = keep.iter().map(|s| s.to_string()).collect();
+        want.sort();
+        assert_eq!(left, want);
+    }
 
     #[test]
     fn failed_writes_leave_nothing() {

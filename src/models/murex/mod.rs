@@ -49,8 +49,9 @@
 //! (support: the helico-spiral), field-interpolated on the varices, the bump sections and
 //! the axial spine rows, wrapped in [`vb_whorl`] and [`murex`] only, so textures blend where
 //! the parts blend. The constant colours of [`color`] are what the parts carry with
-//! `textures: false` and in the figures that show single pieces; the inside wall and the
-//! aperture keep theirs (the chapter textures neither).
+//! `textures: false` and in the figure set-ups built from single pieces (those built from
+//! [`vb_whorl`] are textured); the inside wall and the aperture keep theirs (the chapter
+//! textures neither).
 //!
 //! **Randomness.** Every random choice (bump jitter, axial spine bends) comes from a
 //! `ChaCha8Rng` seeded with the model seed, one stream per section or row, so a given seed
