@@ -278,7 +278,7 @@ impl Fine<'_, '_> {
                     prog.prune_with(model, &bounds)
                 };
                 if size == 8 {
-                    leaf(model, lat, origin, &p, out, self.ev, self.batch);
+                    leaf(model, lat, origin, p, out, self.ev, self.batch);
                 } else {
                     for c in children(origin, size) {
                         self.fine(c, size / 2, &p, out);
@@ -295,7 +295,7 @@ fn leaf(
     model: &Model,
     lat: &Lattice,
     origin: IVec3,
-    prog: &Program,
+    prog: Program,
     out: &mut Region,
     ev: &mut Evaluator,
     batch: &mut Batch,
@@ -318,12 +318,12 @@ fn leaf(
         };
     if lat.sub_leaf {
         for c4 in children(origin, 8) {
-            match classify(model, prog, &lat.cell_box(c4, 4), 4, &mut out.counters) {
+            match classify(model, &prog, &lat.cell_box(c4, 4), 4, &mut out.counters) {
                 Class::Outside => set_block(&mut phi, &mut todo, c4, 4, Some(f32::INFINITY)),
                 Class::Inside => set_block(&mut phi, &mut todo, c4, 4, Some(f32::NEG_INFINITY)),
                 Class::Straddle(_) => {
                     for c2 in children(c4, 4) {
-                        match classify(model, prog, &lat.cell_box(c2, 2), 2, &mut out.counters) {
+                        match classify(model, &prog, &lat.cell_box(c2, 2), 2, &mut out.counters) {
                             Class::Outside => {
                                 set_block(&mut phi, &mut todo, c2, 2, Some(f32::INFINITY))
                             }
@@ -346,7 +346,7 @@ fn leaf(
         .collect();
     ev.eval_batch(
         model,
-        prog,
+        &prog,
         &points,
         Want {
             gradient: false,
@@ -365,7 +365,8 @@ fn leaf(
         color: Box::new(Leaf::from_parts(origin, [[0.0; 3]; LEAF_SIZE], todo)),
         part: Box::new(Leaf::from_parts(origin, [0; LEAF_SIZE], todo)),
     });
-    out.programs.push(prog.clone());
+    // Kept for the cell's attribute pass.
+    out.programs.push(prog);
 }
 
 /// The attribute pass of one 128-cell whose leaves `fine` has sampled: colour and part are
