@@ -61,6 +61,9 @@ pub struct Sample {
 pub struct Evaluator {
     n: usize,
     pts: Vec<Vec3A>,
+    /// The space points again as three coordinate arrays per slot (x then y then z), for the
+    /// vectorised field loops of point and segment primitives.
+    soa: Vec<f32>,
     jac: Vec<Mat3A>,
     f: Vec<f32>,
     g: Vec<Vec3A>,
@@ -105,6 +108,9 @@ impl Evaluator {
         let slots = p.slot_count() * n;
         let stack = p.max_stack().max(1) * n;
         grow(&mut self.pts, slots, Vec3A::ZERO);
+        if !want.gradient {
+            grow(&mut self.soa, 3 * slots, 0.0);
+        }
         grow(&mut self.f, stack, 0.0);
         if want.gradient {
             grow(&mut self.jac, slots, Mat3A::IDENTITY);
@@ -231,6 +237,21 @@ impl Evaluator {
                 }
             }
         }
+        if !want.gradient {
+            for slot in 0..=program.spaces.len() {
+                let (pts, soa) = (
+                    &self.pts[slot * n..slot * n + n],
+                    &mut self.soa[3 * slot * n..3 * slot * n + 3 * n],
+                );
+                let (xs, rest) = soa.split_at_mut(n);
+                let (ys, zs) = rest.split_at_mut(n);
+                for i in 0..n {
+                    xs[i] = pts[i].x;
+                    ys[i] = pts[i].y;
+                    zs[i] = pts[i].z;
+                }
+            }
+        }
         let mut top = 0usize;
         for ins in &program.instrs {
             let a = ins.arity as usize;
@@ -258,9 +279,13 @@ impl Evaluator {
                             };
                         }
                     } else {
-                        for i in 0..n {
-                            let v = pr.shape.offset(pr.to_local.transform_point3a(pts[i]));
-                            f[i] = pr.strength * pr.falloff.value(v.length_squared() * pr.inv_r2);
+                        let soa = &self.soa[3 * s..3 * s + 3 * n];
+                        if !field_soa(pr, soa, f) {
+                            for i in 0..n {
+                                let v = pr.shape.offset(pr.to_local.transform_point3a(pts[i]));
+                                f[i] =
+                                    pr.strength * pr.falloff.value(v.length_squared() * pr.inv_r2);
+                            }
                         }
                     }
                     self.supporting_primitives +=
@@ -478,14 +503,15 @@ impl Evaluator {
     }
 
     /// Σ of the children's fields (and gradients) into level `b`, in child order.
+    #[allow(clippy::needless_range_loop)]
     fn accumulate(&mut self, b: usize, a: usize, gradient: bool) {
         let n = self.n;
         let (head, tail) = self.f.split_at_mut((b + 1) * n);
         let acc = &mut head[b * n..];
         for j in 1..a {
             let src = &tail[(j - 1) * n..j * n];
-            for i in 0..n {
-                acc[i] += src[i];
+            for (d, &v) in acc.iter_mut().zip(src) {
+                *d += v;
             }
         }
         if gradient {
@@ -641,4 +667,85 @@ impl Model {
     pub fn sample(&self, p: Vec3A) -> Sample {
         Evaluator::new().eval_point(self, self.program(), p, Want::ALL)
     }
+}
+
+/// The field of a point or segment primitive at the points of one slot given as coordinate
+/// arrays (`soa` = x‥, y‥, z‥), written to `f`: the same operations in the same order as
+/// `strength · falloff(|offset(to_local(p))|²/R²)` (glam's affine map is
+/// `((m₀x + m₁y) + m₂z) + t`, its dot product `(x² + y²) + z²`), so the values are those of
+/// the point-by-point loop bit for bit, but each line is a loop over plain `f32` arrays that
+/// the compiler vectorises, with no branch per point. `false` (nothing written) for the
+/// other shapes.
+#[inline(never)]
+fn field_soa(pr: &super::model::Prim, soa: &[f32], f: &mut [f32]) -> bool {
+    use super::falloff::Falloff;
+    use super::skeleton::Shape;
+    let n = f.len();
+    let (xs, rest) = soa.split_at(n);
+    let (ys, zs) = rest.split_at(n);
+    let zs = &zs[..n];
+    let identity = pr.to_local == glam::Affine3A::IDENTITY;
+    let (m, t) = (pr.to_local.matrix3, pr.to_local.translation);
+    let (k, s) = (pr.inv_r2, pr.strength);
+    // strength · falloff(q), q = |v|²/R² (0 for q ≥ 1, as `Falloff::value`).
+    let wyvill = move |q: f32| -> f32 {
+        let u = 1.0 - q;
+        let u = if u > 0.0 { u } else { 0.0 };
+        s * (u * u * u)
+    };
+    let soft = move |q: f32| -> f32 {
+        let v = (1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * (4.0 / 9.0)))).max(0.0);
+        s * if q < 1.0 { v } else { 0.0 }
+    };
+    // One loop per (transform, fall-off): no branch inside, no bounds checks (zipped slices).
+    macro_rules! run_with {
+        ($map:expr, $offset:expr, $falloff:expr) => {
+            for (((f, &x), &y), &z) in f.iter_mut().zip(xs).zip(ys).zip(zs) {
+                let (x, y, z) = $map(x, y, z);
+                let (dx, dy, dz) = $offset(x, y, z);
+                *f = $falloff(((dx * dx + dy * dy) + dz * dz) * k);
+            }
+        };
+    }
+    // Plain scalars (a glam vector's lanes would be extracted in every iteration).
+    let [m00, m01, m02] = m.x_axis.to_array();
+    let [m10, m11, m12] = m.y_axis.to_array();
+    let [m20, m21, m22] = m.z_axis.to_array();
+    let [t0, t1, t2] = t.to_array();
+    let affine = move |x: f32, y: f32, z: f32| {
+        (
+            ((m00 * x + m10 * y) + m20 * z) + t0,
+            ((m01 * x + m11 * y) + m21 * z) + t1,
+            ((m02 * x + m12 * y) + m22 * z) + t2,
+        )
+    };
+    let same = |x: f32, y: f32, z: f32| (x, y, z);
+    macro_rules! run {
+        ($offset:expr) => {
+            match (identity, pr.falloff) {
+                (true, Falloff::Wyvill) => run_with!(same, $offset, wyvill),
+                (true, Falloff::Soft) => run_with!(same, $offset, soft),
+                (false, Falloff::Wyvill) => run_with!(affine, $offset, wyvill),
+                (false, Falloff::Soft) => run_with!(affine, $offset, soft),
+            }
+        };
+    }
+    match pr.shape {
+        Shape::Point { c } => {
+            let [cx, cy, cz] = c.to_array();
+            run!(|x: f32, y: f32, z: f32| (x - cx, y - cy, z - cz))
+        }
+        Shape::Segment { a, ab, inv_len2 } => {
+            let [ax, ay, az] = a.to_array();
+            let [bx, by, bz] = ab.to_array();
+            run!(|x: f32, y: f32, z: f32| {
+                let (wx, wy, wz) = (x - ax, y - ay, z - az);
+                let t = ((wx * bx + wy * by) + wz * bz) * inv_len2;
+                let t = t.clamp(0.0, 1.0);
+                (x - (ax + bx * t), y - (ay + by * t), z - (az + bz * t))
+            })
+        }
+        _ => return false,
+    }
+    true
 }
