@@ -8,6 +8,7 @@ use glam::{DVec3, IVec3};
 use whorl::cli::build_contact::{ContactBuild, Resolution, sample_pair};
 use whorl::grid::{Accessor, Grid};
 use whorl::models::anemone::{AnemoneParams, AnemoneScene, builtin_scene};
+use whorl::sample::SubLeaf;
 
 /// Trilinear interpolation of a grid at a world point (voxel centres at ijk·h).
 fn trilinear(acc: &mut Accessor<'_, f32>, p: DVec3, h: f64) -> f64 {
@@ -46,7 +47,13 @@ fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
 
 fn build(res: u32) -> (AnemoneScene, ContactBuild) {
     let scene = builtin_scene(1);
-    let b = sample_pair(&scene.pair, Resolution::Voxels(res), 3.0, true).unwrap();
+    let b = sample_pair(
+        &scene.pair,
+        Resolution::Voxels(res),
+        3.0,
+        SubLeaf::default(),
+    )
+    .unwrap();
     (scene, b)
 }
 

@@ -11,7 +11,9 @@
 //!   support box: every voxel with a sign change to an axis neighbour lies in a leaf of φ₀
 //!   and of the level set, is evaluated with the same field value and has the right sign;
 //!   every other voxel of φ₀ is either evaluated exactly or culled to ±∞ on its true side;
-//! * bit-identical grids and counters for 1 and 2 threads.
+//! * bit-identical grids and counters for 1 and 2 threads;
+//! * the same level set whatever the sub-leaf culling, and with field-only sampling: a voxel
+//!   culled at one setting is evaluated at a coarser one with the sign the culling gave it.
 //!
 //! Random cases are drawn from a fixed seed (set `WHORL_PROPTEST_SEED` to explore others).
 
@@ -26,7 +28,7 @@ use whorl::blobtree::{Evaluator, Falloff, ISO, Model, Node, Want};
 use whorl::grid::{Accessor, Grid, GridValue, LEAF_DIM, TileLevel};
 use whorl::level_set::{LevelSet, narrow_band};
 use whorl::models::builtin;
-use whorl::sample::{SampleError, SampleOptions, Sampled, sample};
+use whorl::sample::{SampleError, SampleOptions, Sampled, SubLeaf, sample};
 
 /// A small deterministic generator (splitmix64).
 struct Rng(u64);
@@ -296,6 +298,89 @@ fn one_and_two_threads_give_identical_grids() {
         assert_same_grid(&ls1.color, &ls2.color, "level-set colour");
         assert_same_grid(&ls1.part, &ls2.part, "level-set part");
         assert!(ls1.surface.active_voxel_count() > 10_000);
+    }
+}
+
+#[test]
+fn sub_leaf_culling_and_field_only_sampling_leave_the_level_set_unchanged() {
+    for (name, res) in [("helix-1000", 128), ("murex", 64)] {
+        let model = Model::compile(&builtin(name).unwrap()).unwrap();
+        let base = SampleOptions::for_resolution(&model, res, 3.0).unwrap();
+        let run = |o: SampleOptions| sample(&model, &o).unwrap();
+        let settings = [SubLeaf::Whole, SubLeaf::Cells4, SubLeaf::Cells2];
+        let sampled: Vec<Sampled> = settings
+            .iter()
+            .map(|&sub_leaf| run(SampleOptions { sub_leaf, ..base }))
+            .collect();
+        let whole = &sampled[0];
+        for (k, s) in sampled.iter().enumerate().skip(1) {
+            let what = format!("{name}: {:?} against whole leaves", settings[k]);
+            // More culling evaluates fewer voxels, in the same leaves; each voxel it culls is
+            // evaluated in a whole leaf on the side the culling put it.
+            assert!(
+                s.counters.field_evaluations < sampled[k - 1].counters.field_evaluations,
+                "{what}: {} field evaluations, not fewer than {}",
+                s.counters.field_evaluations,
+                sampled[k - 1].counters.field_evaluations
+            );
+            assert_eq!(s.phi.leaf_count(), whole.phi.leaf_count(), "{what}: leaves");
+            for (lc, lw) in s.phi.leaves_by_index().zip(whole.phi.leaves_by_index()) {
+                assert_eq!(lc.origin(), lw.origin(), "{what}: leaf order");
+                for (o, (&c, &w)) in lc.values().iter().zip(lw.values()).enumerate() {
+                    if lc.value_mask().is_on(o) {
+                        assert_eq!(
+                            c.to_bits(),
+                            w.to_bits(),
+                            "{what}: {} offset {o}",
+                            lc.origin()
+                        );
+                    } else {
+                        assert!(
+                            c.is_infinite() && (c > 0.0) == (w > 0.0),
+                            "{what}: culled {c} but the field gives {w} at {} offset {o}",
+                            lc.origin()
+                        );
+                    }
+                }
+            }
+        }
+        let levels: Vec<LevelSet> = sampled
+            .iter()
+            .map(|s| narrow_band(s_clone(s), &Default::default()))
+            .collect();
+        for (k, ls) in levels.iter().enumerate().skip(1) {
+            let what = format!("{name}: level set of {:?}", settings[k]);
+            assert_same_grid(&ls.surface, &levels[0].surface, &what);
+            assert_same_grid(&ls.color, &levels[0].color, &what);
+            assert_same_grid(&ls.part, &levels[0].part, &what);
+        }
+        assert!(levels[0].surface.active_voxel_count() > 10_000);
+        // Field only: the same φ₀, no colour or part anywhere.
+        let plain = run(SampleOptions {
+            attributes: false,
+            ..base
+        });
+        let default = &sampled[1];
+        assert_same_grid(&plain.phi, &default.phi, "field-only φ₀");
+        assert!(
+            plain
+                .color
+                .leaves()
+                .all(|l| l.values().iter().all(|&c| c == [0.0; 3]))
+        );
+        assert!(
+            plain
+                .part
+                .leaves()
+                .all(|l| l.values().iter().all(|&p| p == 0))
+        );
+        assert!(
+            default
+                .color
+                .leaves()
+                .any(|l| l.values().iter().any(|&c| c != [0.0; 3])),
+            "{name}: the default sampling colours its interface voxels"
+        );
     }
 }
 

@@ -41,9 +41,11 @@ pub struct Args {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Evaluate whole leaves instead of culling 4³ and 2³ sub-cells (for comparisons).
-    #[arg(long)]
-    pub no_sub_leaf: bool,
+    /// Sub-cell levels below the 8³ leaves culled by bounds before evaluating: 0 (whole
+    /// leaves), 1 (4³ sub-cells) or 2 (4³ and 2³). The output is the same; only the work
+    /// differs (for comparisons)
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(0..=2))]
+    pub sub_leaf: u8,
     /// Write the grids (surface, color, part; density with --fog) to this .vdb file.
     #[arg(short = 'o', long)]
     pub output: Option<PathBuf>,
@@ -258,7 +260,7 @@ fn build(a: &Args) -> Result<()> {
     };
     let bbox = model_box(&model, (opts.voxel_size / 8.0) as f32)?;
     let opts = SampleOptions {
-        sub_leaf: !a.no_sub_leaf,
+        sub_leaf: crate::sample::SubLeaf::from_levels(a.sub_leaf).expect("checked by clap"),
         ..opts
     };
     let t_bounds = t0.elapsed().as_secs_f64() - t_compile;

@@ -65,7 +65,7 @@ pub fn sample_pair(
     pair: &ContactPair,
     res: Resolution,
     band: f64,
-    sub_leaf: bool,
+    sub_leaf: crate::sample::SubLeaf,
 ) -> Result<ContactBuild> {
     let t0 = Instant::now();
     let compile =
@@ -141,8 +141,13 @@ pub(super) fn build(a: &Args, pair: &ContactPair) -> Result<()> {
         Some(h) => Resolution::VoxelSize(h),
         None => Resolution::Voxels(a.res),
     };
-    let b = sample_pair(pair, res, a.band, !a.no_sub_leaf)
-        .with_context(|| format!("cannot build {}", a.model))?;
+    let b = sample_pair(
+        pair,
+        res,
+        a.band,
+        crate::sample::SubLeaf::from_levels(a.sub_leaf).expect("checked by clap"),
+    )
+    .with_context(|| format!("cannot build {}", a.model))?;
     let c = &b.contact;
     let mut outputs = Vec::new();
     let mut grids = vec!["surface", "surface_a", "surface_b", "color", "part"];

@@ -15,7 +15,7 @@ use anyhow::{Context, Result, bail};
 use crate::blobtree::{Model, Node};
 use crate::level_set::{NarrowBandOptions, narrow_band};
 use crate::render::{RenderOptions, render};
-use crate::sample::{DEFAULT_BAND, SampleOptions, sample};
+use crate::sample::{DEFAULT_BAND, SampleOptions, SubLeaf, sample};
 
 /// Options of `whorl figures`.
 #[derive(clap::Args, Debug)]
@@ -282,7 +282,12 @@ fn render_contact_panel(
     (azimuth, elevation): (f64, f64),
 ) -> Result<Vec<u8>> {
     use super::build_contact::{Resolution, render_contact, sample_pair};
-    let b = sample_pair(pair, Resolution::Voxels(a.res), DEFAULT_BAND, true)?;
+    let b = sample_pair(
+        pair,
+        Resolution::Voxels(a.res),
+        DEFAULT_BAND,
+        SubLeaf::default(),
+    )?;
     let ro = RenderOptions {
         azimuth,
         elevation,

@@ -30,6 +30,38 @@ use crate::grid::Grid;
 /// The default half width of the narrow band, in voxels.
 pub const DEFAULT_BAND: f64 = 3.0;
 
+/// Culling below the 8³ leaves: how many sub-cell levels are bounded before a straddling
+/// leaf's remaining voxels are evaluated in one batch.
+///
+/// Bounding a sub-cell costs about as much as evaluating a few dozen points with the
+/// vectorised evaluator, so the 64 2³ sub-cells cost more than the voxels they save; the
+/// eight 4³ sub-cells about break even and keep field evaluations within 2.5 per active
+/// voxel. Measured with `whorl build MODEL --res 256 --sub-leaf L` (2 threads, sampling
+/// seconds, helix-1000 / murex): whole leaves 0.69 / 10.6, 4³ 0.77 / 9.2, 4³ and 2³
+/// 1.51 / 11.5; field evaluations per active voxel 3.28 / 2.31 / 1.81 on helix-1000.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SubLeaf {
+    /// Evaluate every voxel of a straddling leaf.
+    Whole,
+    /// Cull the eight 4³ sub-cells (the default).
+    #[default]
+    Cells4,
+    /// Cull 4³ sub-cells, then the 2³ sub-cells of the straddling ones.
+    Cells2,
+}
+
+impl SubLeaf {
+    /// From the number of culled levels below the leaf: 0, 1 or 2.
+    pub fn from_levels(levels: u8) -> Option<SubLeaf> {
+        match levels {
+            0 => Some(SubLeaf::Whole),
+            1 => Some(SubLeaf::Cells4),
+            2 => Some(SubLeaf::Cells2),
+            _ => None,
+        }
+    }
+}
+
 /// How to sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SampleOptions {
@@ -37,8 +69,14 @@ pub struct SampleOptions {
     pub voxel_size: f64,
     /// Half width of the narrow band in voxels (default 3).
     pub band: f64,
-    /// Cull 4³ and 2³ sub-cells inside leaves (default on; off evaluates whole leaves).
-    pub sub_leaf: bool,
+    /// How far below the leaves cells are culled by their bounds before evaluating (default
+    /// [`SubLeaf::Cells4`]). The narrow band, and so every output, is the same at every
+    /// setting: a culled voxel is more than a band (≥ 1 voxel) from the surface, so it is
+    /// never an interface voxel. Only the work differs.
+    pub sub_leaf: SubLeaf,
+    /// Evaluate colour and part (default on). Off leaves the `color` and `part` grids zero:
+    /// field-only sampling, for a caller that needs no attributes (an uncoloured mesh).
+    pub attributes: bool,
 }
 
 /// Why sampling could not start.
@@ -68,7 +106,8 @@ impl SampleOptions {
         Ok(SampleOptions {
             voxel_size,
             band,
-            sub_leaf: true,
+            sub_leaf: SubLeaf::default(),
+            attributes: true,
         })
     }
 
@@ -158,6 +197,7 @@ pub fn plan(model: &Model, opts: &SampleOptions) -> Result<Plan, SampleError> {
         h,
         band,
         sub_leaf: opts.sub_leaf,
+        attributes: opts.attributes,
     };
     let coarse = octree::descend_coarse(model, &lat, imin, imax);
     let ext = (imax - imin + IVec3::ONE).as_dvec3();

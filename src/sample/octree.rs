@@ -36,8 +36,10 @@ pub(crate) struct Lattice {
     pub h: f64,
     /// Band half width in world units.
     pub band: f64,
-    /// Cull below leaves at 4³ and 2³ sub-cells.
-    pub sub_leaf: bool,
+    /// Culling below the leaves.
+    pub sub_leaf: super::SubLeaf,
+    /// Evaluate colour and part (the attribute pass).
+    pub attributes: bool,
 }
 
 impl Lattice {
@@ -162,7 +164,11 @@ pub(crate) fn descend_fine(model: &Model, lat: &Lattice, jobs: &[CellJob<'_>]) -
                 batch: &mut batch,
             };
             cx.fine(job.origin, 128, job.program, &mut r);
-            attributes(model, lat, job.origin, &mut r, &mut ev, &mut batch);
+            if lat.attributes {
+                attributes(model, lat, job.origin, &mut r, &mut ev, &mut batch);
+            } else {
+                r.programs.clear();
+            }
             if job.clip.is_some() {
                 r.counters = Counters::new();
                 r.tiles.clear();
@@ -279,6 +285,39 @@ impl Fine<'_, '_> {
                 };
                 if size == 8 {
                     leaf(model, lat, origin, p, out, self.ev, self.batch);
+                } else if size == 128 {
+                    // The eight 64-children in parallel, so that a model with fewer straddling
+                    // 128-cells than threads still uses them all; merged in child order, as
+                    // the serial loop below would produce them.
+                    let clip = self.clip;
+                    let kids: Vec<IVec3> = children(origin, size).collect();
+                    let parts: Vec<(Region, u64, u64)> = kids
+                        .into_par_iter()
+                        .map(|c| {
+                            let mut r = Region {
+                                counters: Counters::new(),
+                                ..Default::default()
+                            };
+                            let (mut ev, mut batch) = (Evaluator::new(), Batch::default());
+                            let mut cx = Fine {
+                                model,
+                                lat,
+                                clip,
+                                ev: &mut ev,
+                                batch: &mut batch,
+                            };
+                            cx.fine(c, size / 2, &p, &mut r);
+                            (r, ev.primitive_evaluations, ev.supporting_primitives)
+                        })
+                        .collect();
+                    for (r, prims, supporting) in parts {
+                        out.leaves.extend(r.leaves);
+                        out.tiles.extend(r.tiles);
+                        out.programs.extend(r.programs);
+                        out.counters.add(&r.counters);
+                        self.ev.primitive_evaluations += prims;
+                        self.ev.supporting_primitives += supporting;
+                    }
                 } else {
                     for c in children(origin, size) {
                         self.fine(c, size / 2, &p, out);
@@ -316,11 +355,14 @@ fn leaf(
                 }
             }
         };
-    if lat.sub_leaf {
+    if lat.sub_leaf != super::SubLeaf::Whole {
         for c4 in children(origin, 8) {
             match classify(model, &prog, &lat.cell_box(c4, 4), 4, &mut out.counters) {
                 Class::Outside => set_block(&mut phi, &mut todo, c4, 4, Some(f32::INFINITY)),
                 Class::Inside => set_block(&mut phi, &mut todo, c4, 4, Some(f32::NEG_INFINITY)),
+                Class::Straddle(_) if lat.sub_leaf == super::SubLeaf::Cells4 => {
+                    set_block(&mut phi, &mut todo, c4, 4, None)
+                }
                 Class::Straddle(_) => {
                     for c2 in children(c4, 4) {
                         match classify(model, &prog, &lat.cell_box(c2, 2), 2, &mut out.counters) {
@@ -389,12 +431,15 @@ fn attributes(
     batch: &mut Batch,
 ) {
     use crate::grid::coord::{leaf_offset, leaf_offset_to_local};
-    let index: std::collections::HashMap<IVec3, usize> = out
-        .leaves
-        .iter()
-        .enumerate()
-        .map(|(i, l)| (l.phi.origin(), i))
-        .collect();
+    // Leaf index by the leaf's position in the cell (16³ slots; usize::MAX: no leaf).
+    let slot = |g: IVec3| -> usize {
+        let l: IVec3 = (g - cell) / 8;
+        ((l.x * 16 + l.y) * 16 + l.z) as usize
+    };
+    let mut index = vec![usize::MAX; 16 * 16 * 16];
+    for (i, l) in out.leaves.iter().enumerate() {
+        index[slot(l.phi.origin())] = i;
+    }
     let programs = std::mem::take(&mut out.programs);
     // The cost counters of the evaluator describe field evaluation; this pass's primitive
     // evaluations are counted on their own.
@@ -421,9 +466,9 @@ fn attributes(
                         if g.cmplt(cell).any() || g.cmpge(cell_hi).any() {
                             return true;
                         }
-                        match index.get(&(g & IVec3::splat(!7))) {
-                            Some(&j) => out.leaves[j].phi.values()[leaf_offset(g)],
-                            None => return false,
+                        match index[slot(g)] {
+                            usize::MAX => return false,
+                            j => out.leaves[j].phi.values()[leaf_offset(g)],
                         }
                     };
                     (q < 0.0) != (p < 0.0)
