@@ -28,7 +28,7 @@ use rand_chacha::ChaCha8Rng;
 use whorl::blobtree::{Falloff, Model, Shape};
 use whorl::level_set::{NarrowBandOptions, narrow_band};
 use whorl::mesh::{self, MeshOptions};
-use whorl::sample::{DEFAULT_BAND, SampleOptions, sample};
+use whorl::sample::{DEFAULT_BAND, SampleOptions, SubLeaf, sample};
 
 /// One point primitive of the compiled helix: its centre (world) and 1/R².
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -340,16 +340,62 @@ pub fn fidget_run(
 pub struct WhorlTimes {
     /// `sample::sample`.
     pub sample_s: f64,
-    /// `level_set::narrow_band`.
+    /// `level_set::narrow_band` (0 on the mesh path, which has none).
     pub band_s: f64,
     /// `mesh::extract`.
     pub mesh_s: f64,
 }
 
-/// One Whorl run in `pool`: `sample` + `narrow_band` (band [`DEFAULT_BAND`] voxels) at voxel
-/// size `h`, then `mesh::extract` (positions and normals, adaptivity 0). Returns the seconds
-/// of each step and the mesh.
+impl WhorlTimes {
+    /// All steps.
+    pub fn total(&self) -> f64 {
+        self.sample_s + self.band_s + self.mesh_s
+    }
+}
+
+/// The band of Whorl's mesh path, in voxels: the narrowest the sampler takes. A voxel the
+/// bounds decide is more than one voxel from the surface, so no edge it ends is crossed and
+/// every vertex of the mesh comes from two evaluated field values.
+pub const MESH_BAND: f64 = 1.0;
+
+/// One run of Whorl's mesh path in `pool`, what Fidget's octree + dual contouring does:
+/// `sample` at voxel size `h` with a [`MESH_BAND`]-voxel band, no attributes (Fidget's mesh
+/// has no colours either) and whole leaves ([`SubLeaf::Whole`]: in a one-voxel band the
+/// 4³ culling saves fewer evaluations than its bounds cost; depth 9 samples in 0.34 s
+/// against 0.51 s with it), then `mesh::extract` (positions and normals, adaptivity 0)
+/// of the sampled φ₀ = 0.5 − f itself. Returns the seconds of each step and the mesh.
 pub fn whorl_run(
+    model: &Model,
+    h: f64,
+    pool: &rayon::ThreadPool,
+) -> Result<(WhorlTimes, whorl::mesh::Mesh)> {
+    let opts = SampleOptions {
+        attributes: false,
+        sub_leaf: SubLeaf::Whole,
+        ..SampleOptions::new(h, MESH_BAND)?
+    };
+    pool.install(|| -> Result<(WhorlTimes, whorl::mesh::Mesh)> {
+        let t = Instant::now();
+        let sampled = sample(model, &opts)?;
+        let sample_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let m = mesh::extract(&sampled.phi, h, &MeshOptions::default());
+        let mesh_s = t.elapsed().as_secs_f64();
+        Ok((
+            WhorlTimes {
+                sample_s,
+                band_s: 0.0,
+                mesh_s,
+            },
+            m,
+        ))
+    })
+}
+
+/// One run of Whorl's level-set path in `pool`, what `whorl build --mesh` does (less the
+/// file writes): `sample` with the default band ([`DEFAULT_BAND`] voxels) and attributes,
+/// `narrow_band` (signed distance, colour and part), then `mesh::extract` of the distance.
+pub fn whorl_level_set_run(
     model: &Model,
     h: f64,
     pool: &rayon::ThreadPool,
@@ -389,18 +435,21 @@ pub struct Row {
     pub fidget_cpu_s: f64,
     /// Fidget mesh.
     pub fidget: MeshStats,
-    /// Best Whorl sample + narrow band seconds.
-    pub whorl_band_s: f64,
-    /// Best Whorl `sample` seconds alone.
-    pub whorl_sample_only_s: f64,
-    /// Best Whorl meshing seconds.
+    /// Best `sample` seconds of Whorl's mesh path ([`whorl_run`]).
+    pub whorl_sample_s: f64,
+    /// Best meshing seconds of the mesh path.
     pub whorl_mesh_s: f64,
-    /// Best Whorl total (per run sum, best over runs).
+    /// Best total of the mesh path (per run sum, best over runs).
     pub whorl_total_s: f64,
-    /// Least CPU seconds (all threads) of a Whorl run (sample + band + mesh).
+    /// Least CPU seconds (all threads) of a mesh-path run.
     pub whorl_cpu_s: f64,
-    /// Whorl mesh.
+    /// The mesh path's mesh.
     pub whorl: MeshStats,
+    /// Best total of Whorl's level-set path ([`whorl_level_set_run`]: sample with the
+    /// default band + narrow band + mesh).
+    pub whorl_level_set_s: f64,
+    /// Least CPU seconds of a level-set-path run.
+    pub whorl_level_set_cpu_s: f64,
 }
 
 impl Row {
@@ -412,6 +461,11 @@ impl Row {
     /// Fidget CPU time over Whorl CPU time: the ratio less sensitive to other load.
     pub fn cpu_ratio(&self) -> f64 {
         self.fidget_cpu_s / self.whorl_cpu_s
+    }
+
+    /// Fidget time over the time of Whorl's level-set path.
+    pub fn level_set_ratio(&self) -> f64 {
+        self.fidget_s / self.whorl_level_set_s
     }
 }
 
@@ -437,12 +491,13 @@ pub fn measure(
         fidget_s: f64::INFINITY,
         fidget_cpu_s: f64::INFINITY,
         fidget: MeshStats::default(),
-        whorl_band_s: f64::INFINITY,
-        whorl_sample_only_s: f64::INFINITY,
+        whorl_sample_s: f64::INFINITY,
         whorl_mesh_s: f64::INFINITY,
         whorl_total_s: f64::INFINITY,
         whorl_cpu_s: f64::INFINITY,
         whorl: MeshStats::default(),
+        whorl_level_set_s: f64::INFINITY,
+        whorl_level_set_cpu_s: f64::INFINITY,
     };
     for _ in 0..runs {
         let c = cpu_seconds();
@@ -455,15 +510,18 @@ pub fn measure(
         drop(m);
         let c = cpu_seconds();
         let (wt, m) = whorl_run(model, h, &wpool)?;
-        let (tb, tm) = (wt.sample_s + wt.band_s, wt.mesh_s);
-        row.whorl_sample_only_s = row.whorl_sample_only_s.min(wt.sample_s);
         row.whorl_cpu_s = row.whorl_cpu_s.min(cpu_seconds() - c);
-        row.whorl_band_s = row.whorl_band_s.min(tb);
-        row.whorl_mesh_s = row.whorl_mesh_s.min(tm);
-        row.whorl_total_s = row.whorl_total_s.min(tb + tm);
+        row.whorl_sample_s = row.whorl_sample_s.min(wt.sample_s);
+        row.whorl_mesh_s = row.whorl_mesh_s.min(wt.mesh_s);
+        row.whorl_total_s = row.whorl_total_s.min(wt.total());
         row.whorl = whorl_stats(&m);
         (row.whorl.mean_distance, row.whorl.max_distance) =
             surface_distance(model, &m.positions, h, 4000);
+        drop(m);
+        let c = cpu_seconds();
+        let (lt, _) = whorl_level_set_run(model, h, &wpool)?;
+        row.whorl_level_set_cpu_s = row.whorl_level_set_cpu_s.min(cpu_seconds() - c);
+        row.whorl_level_set_s = row.whorl_level_set_s.min(lt.total());
     }
     Ok(row)
 }

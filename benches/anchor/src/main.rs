@@ -137,12 +137,12 @@ fn run(a: &Args) -> Result<()> {
         .map_err(|e| anyhow!("the Fidget shape has free variables: {e:?}"))?;
     let mut rows: Vec<Row> = Vec::new();
     println!(
-        "{:>5} {:>9} {:>9} {:>10} {:>12} {:>10} {:>9} {:>10} {:>8} {:>9} {:>9} {:>8} {:>9} {:>9}",
+        "{:>5} {:>9} {:>9} {:>10} {:>9} {:>10} {:>9} {:>10} {:>8} {:>9} {:>9} {:>8} {:>9} {:>8} {:>9} {:>9}",
         "depth",
         "voxel",
         "fidget s",
         "fidget tri",
-        "whorl smp+nb",
+        "whorl smp",
         "whorl mesh",
         "whorl s",
         "whorl tri",
@@ -150,18 +150,20 @@ fn run(a: &Args) -> Result<()> {
         "F cpu s",
         "W cpu s",
         "F/W cpu",
+        "W ls s",
+        "F/W ls",
         "F volume",
         "W volume"
     );
     for &d in &a.depths {
         let r = measure(&model, &bound, d, a.threads, a.runs)?;
         println!(
-            "{:>5} {:>9.6} {:>9.4} {:>10} {:>12.4} {:>10.4} {:>9.4} {:>10} {:>7.2}x {:>9.3} {:>9.3} {:>7.2}x {:>9.6} {:>9.6}",
+            "{:>5} {:>9.6} {:>9.4} {:>10} {:>9.4} {:>10.4} {:>9.4} {:>10} {:>7.2}x {:>9.3} {:>9.3} {:>7.2}x {:>9.4} {:>7.2}x {:>9.6} {:>9.6}",
             r.depth,
             r.voxel_size,
             r.fidget_s,
             r.fidget.triangles,
-            r.whorl_band_s,
+            r.whorl_sample_s,
             r.whorl_mesh_s,
             r.whorl_total_s,
             r.whorl.triangles,
@@ -169,6 +171,8 @@ fn run(a: &Args) -> Result<()> {
             r.fidget_cpu_s,
             r.whorl_cpu_s,
             r.cpu_ratio(),
+            r.whorl_level_set_s,
+            r.level_set_ratio(),
             r.fidget.volume,
             r.whorl.volume
         );
@@ -181,8 +185,8 @@ fn run(a: &Args) -> Result<()> {
     for r in &rows {
         println!(
             "  depth {}: volume {:.4}, area {:.4}, triangles {:.3}; vertex distance to the \
-             surface (voxels, mean/max): Fidget {:.3}/{:.3}, Whorl {:.3}/{:.3}; Whorl's best \
-             sample alone {:.4} s",
+             surface (voxels, mean/max): Fidget {:.3}/{:.3}, Whorl {:.3}/{:.3}; Whorl's level-set \
+             path {:.3} CPU-s (F/W {:.2}x)",
             r.depth,
             r.fidget.volume / r.whorl.volume,
             r.fidget.area / r.whorl.area,
@@ -191,7 +195,8 @@ fn run(a: &Args) -> Result<()> {
             r.fidget.max_distance,
             r.whorl.mean_distance,
             r.whorl.max_distance,
-            r.whorl_sample_only_s
+            r.whorl_level_set_cpu_s,
+            r.fidget_cpu_s / r.whorl_level_set_cpu_s
         );
     }
     if let Some(path) = &a.json {
@@ -213,8 +218,7 @@ fn run(a: &Args) -> Result<()> {
                 "voxel_size": r.voxel_size,
                 "fidget_s": r.fidget_s,
                 "fidget_mesh": stats(&r.fidget),
-                "whorl_sample_band_s": r.whorl_band_s,
-                "whorl_sample_only_s": r.whorl_sample_only_s,
+                "whorl_sample_s": r.whorl_sample_s,
                 "whorl_mesh_s": r.whorl_mesh_s,
                 "whorl_total_s": r.whorl_total_s,
                 "whorl_mesh": stats(&r.whorl),
@@ -222,6 +226,9 @@ fn run(a: &Args) -> Result<()> {
                 "fidget_cpu_s": r.fidget_cpu_s,
                 "whorl_cpu_s": r.whorl_cpu_s,
                 "cpu_ratio_fidget_over_whorl": r.cpu_ratio(),
+                "whorl_level_set_s": r.whorl_level_set_s,
+                "whorl_level_set_cpu_s": r.whorl_level_set_cpu_s,
+                "ratio_fidget_over_whorl_level_set": r.level_set_ratio(),
             })).collect::<Vec<_>>(),
         });
         let text = serde_json::to_string_pretty(&doc)?;
