@@ -4,13 +4,16 @@ log-log plot.
 
 Runs `whorl build MODEL --res N -o OUT.vdb --report R.json` for each N (and `--mesh` with
 --mesh), one process per resolution so that each peak memory is its own, and reads the stage
-timings and `peak_rss_bytes` from the reports.
+timings and `peak_rss_bytes` from the reports. From --mesh-apart N up (default 2048), where
+the build is tiled under its default --max-memory and a tiled build writes only the .vdb,
+the mesh is made by `whorl mesh OUT.vdb` in a process of its own: its time is the row's
+mesh stage and its peak memory counts in the row's peak.
 
 Usage:
   tools/murex_scaling.py [--model murex] [--res 256,512,1024,2048] [--mesh] [--threads N]
                          [--whorl target/release/whorl] [--md docs/murex-scaling.md]
                          [--png docs/murex-scaling.png] [--keep DIR]
-                         [--rows ROWS.json] [--from-rows ROWS.json]
+                         [--rows ROWS.json] [--from-rows ROWS.json] [--mesh-apart 2048]
 
 Prints the table (Markdown) with the time ratio per doubling of the resolution; writes it
 to --md and the plot to --png (the plot needs matplotlib).
@@ -31,8 +34,10 @@ def run(args, res, work):
     vdb = os.path.join(work, f"{args.model}-{res}.vdb")
     rep = os.path.join(work, f"{args.model}-{res}.json")
     cmd = [args.whorl, "build", args.model, "--res", str(res), "-o", vdb, "--report", rep]
-    if args.mesh:
-        cmd += ["--mesh", os.path.join(work, f"{args.model}-{res}.ply")]
+    ply = os.path.join(work, f"{args.model}-{res}.ply")
+    apart = args.mesh and res >= args.mesh_apart
+    if args.mesh and not apart:
+        cmd += ["--mesh", ply]
     if args.threads:
         cmd += ["--threads", str(args.threads)]
     print("+", " ".join(cmd), file=sys.stderr, flush=True)
@@ -48,6 +53,21 @@ def run(args, res, work):
     row["peak_mb"] = (r.get("peak_rss_bytes") or 0) / 2**20
     row["peaks"] = {p["stage"]: (p["bytes"] or 0) / 2**20 for p in r.get("peak_rss_after", [])}
     row["file_mb"] = os.path.getsize(vdb) / 2**20
+    row["tiled"] = bool(r.get("memory", {}).get("tiled"))
+    if apart:
+        mrep = os.path.join(work, f"{args.model}-{res}.mesh.json")
+        cmd = [args.whorl, "mesh", vdb, "-o", ply, "--report", mrep]
+        if args.threads:
+            cmd += ["--threads", str(args.threads)]
+        print("+", " ".join(cmd), file=sys.stderr, flush=True)
+        subprocess.run(cmd, check=True)
+        with open(mrep) as f:
+            m = json.load(f)
+        mt = m["timings"]
+        row["mesh"] = mt.get("total", sum(v for v in mt.values() if isinstance(v, (int, float))))
+        row["total"] += row["mesh"]
+        row["mesh_peak_mb"] = (m.get("peak_rss_bytes") or 0) / 2**20
+        row["peak_mb"] = max(row["peak_mb"], row["mesh_peak_mb"])
     if not args.keep:
         for p in os.listdir(work):
             if p.startswith(f"{args.model}-{res}."):
@@ -113,6 +133,8 @@ def main():
     ap.add_argument("--model", default="murex")
     ap.add_argument("--res", default="256,512,1024,2048")
     ap.add_argument("--mesh", action="store_true")
+    ap.add_argument("--mesh-apart", type=int, default=2048, metavar="RES",
+                    help="from this resolution up, mesh with `whorl mesh` after the build")
     ap.add_argument("--threads", type=int)
     ap.add_argument("--whorl", default=os.path.join(ROOT, "target", "release", "whorl"))
     ap.add_argument("--md")

@@ -58,6 +58,8 @@ struct Report {
     triangles_per_second: f64,
     check: MeshReport,
     outputs: Vec<String>,
+    /// Peak resident memory of the process (VmHWM), if known.
+    peak_rss_bytes: Option<u64>,
 }
 
 #[derive(Serialize)]
@@ -156,6 +158,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
             triangles_per_second: m.triangle_count() as f64 / best,
             check: mesh::check(&m),
             outputs: vec![a.output.display().to_string()],
+            peak_rss_bytes: super::peak_rss_bytes(),
         };
         super::write_json(path, &report)?;
     }
