@@ -30,20 +30,25 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 STAGES = ["bounds", "sample", "level_set", "write", "mesh"]
 
 
-def run(args, res, work):
-    vdb = os.path.join(work, f"{args.model}-{res}.vdb")
-    rep = os.path.join(work, f"{args.model}-{res}.json")
-    cmd = [args.whorl, "build", args.model, "--res", str(res), "-o", vdb, "--report", rep]
-    ply = os.path.join(work, f"{args.model}-{res}.ply")
-    apart = args.mesh and res >= args.mesh_apart
-    if args.mesh and not apart:
-        cmd += ["--mesh", ply]
+def whorl(args, cmd, report):
+    """Runs one whorl command (with --threads if given) and returns its JSON report."""
+    cmd = [args.whorl] + cmd + ["--report", report]
     if args.threads:
         cmd += ["--threads", str(args.threads)]
     print("+", " ".join(cmd), file=sys.stderr, flush=True)
     subprocess.run(cmd, check=True)
-    with open(rep) as f:
-        r = json.load(f)
+    with open(report) as f:
+        return json.load(f)
+
+
+def run(args, res, work):
+    stem = os.path.join(work, f"{args.model}-{res}")
+    vdb, ply = stem + ".vdb", stem + ".ply"
+    apart = args.mesh and res >= args.mesh_apart
+    cmd = ["build", args.model, "--res", str(res), "-o", vdb]
+    if args.mesh and not apart:
+        cmd += ["--mesh", ply]
+    r = whorl(args, cmd, stem + ".json")
     row = {"res": res, "active_voxels": r["active_voxels"], "leaves": r["leaf_count"]}
     t = r["timings"]
     for s in STAGES:
@@ -55,16 +60,8 @@ def run(args, res, work):
     row["file_mb"] = os.path.getsize(vdb) / 2**20
     row["tiled"] = bool(r.get("memory", {}).get("tiled"))
     if apart:
-        mrep = os.path.join(work, f"{args.model}-{res}.mesh.json")
-        cmd = [args.whorl, "mesh", vdb, "-o", ply, "--report", mrep]
-        if args.threads:
-            cmd += ["--threads", str(args.threads)]
-        print("+", " ".join(cmd), file=sys.stderr, flush=True)
-        subprocess.run(cmd, check=True)
-        with open(mrep) as f:
-            m = json.load(f)
-        mt = m["timings"]
-        row["mesh"] = mt.get("total", sum(v for v in mt.values() if isinstance(v, (int, float))))
+        m = whorl(args, ["mesh", vdb, "-o", ply], stem + ".mesh.json")
+        row["mesh"] = sum(m["timings"].values())
         row["total"] += row["mesh"]
         row["mesh_peak_mb"] = (m.get("peak_rss_bytes") or 0) / 2**20
         row["peak_mb"] = max(row["peak_mb"], row["mesh_peak_mb"])
