@@ -503,7 +503,6 @@ impl Evaluator {
     }
 
     /// Σ of the children's fields (and gradients) into level `b`, in child order.
-    #[allow(clippy::needless_range_loop)]
     fn accumulate(&mut self, b: usize, a: usize, gradient: bool) {
         let n = self.n;
         let (head, tail) = self.f.split_at_mut((b + 1) * n);
