@@ -686,16 +686,9 @@ fn field_soa(pr: &super::model::Prim, soa: &[f32], f: &mut [f32]) -> bool {
     let identity = pr.to_local == glam::Affine3A::IDENTITY;
     let (m, t) = (pr.to_local.matrix3, pr.to_local.translation);
     let (k, s) = (pr.inv_r2, pr.strength);
-    // strength · falloff(q), q = |v|²/R² (0 for q ≥ 1, as `Falloff::value`).
-    let wyvill = move |q: f32| -> f32 {
-        let u = 1.0 - q;
-        let u = if u > 0.0 { u } else { 0.0 };
-        s * (u * u * u)
-    };
-    let soft = move |q: f32| -> f32 {
-        let v = (1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * (4.0 / 9.0)))).max(0.0);
-        s * if q < 1.0 { v } else { 0.0 }
-    };
+    // strength · g(q), q = |v|²/R², with the branch-free forms `Falloff::value` uses.
+    let wyvill = move |q: f32| s * super::falloff::wyvill(q);
+    let soft = move |q: f32| s * super::falloff::soft(q);
     // One loop per (transform, fall-off): no branch inside, no bounds checks (zipped slices).
     macro_rules! run_with {
         ($map:expr, $offset:expr, $falloff:expr) => {

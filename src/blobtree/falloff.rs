@@ -9,6 +9,25 @@ use serde::{Deserialize, Serialize};
 /// The iso-value of every Whorl field: the surface is f = 0.5, inside where f > 0.5.
 pub const ISO: f32 = 0.5;
 
+/// The Wyvill g(q) = (1 − q)³ for q < 1, 0 beyond, with no branch (a select), so that a loop
+/// of it vectorises (`eval::field_soa`). Values as `if q ≥ 1 { 0 } else { (1 − q)³ }` for every
+/// input, NaN included.
+#[inline(always)]
+pub fn wyvill(q: f32) -> f32 {
+    let t = 1.0 - q;
+    let t = if t < 0.0 { 0.0 } else { t };
+    t * t * t
+}
+
+/// The soft-object g(q) = 1 − (4/9)q³ + (17/9)q² − (22/9)q for q < 1, 0 beyond, with no branch.
+#[inline(always)]
+pub fn soft(q: f32) -> f32 {
+    // Horner form. It is (1 − q)²(1 − 4q/9) ≥ 0, but in f32 it rounds to values down to
+    // −1.2e-7 just below q = 1: clamp.
+    let v = (1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * (4.0 / 9.0)))).max(0.0);
+    if q < 1.0 { v } else { 0.0 }
+}
+
 /// A fall-off filter g(u), u = d/R.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Falloff {
@@ -47,19 +66,9 @@ impl Falloff {
     /// g at the squared normalised distance q = d²/R²; 0 for q ≥ 1.
     #[inline(always)]
     pub fn value(self, q: f32) -> f32 {
-        if q >= 1.0 {
-            return 0.0;
-        }
         match self {
-            Falloff::Wyvill => {
-                let t = 1.0 - q;
-                t * t * t
-            }
-            Falloff::Soft => {
-                // 1 − (4/9)q³ + (17/9)q² − (22/9)q, Horner form. It is (1 − q)²(1 − 4q/9) ≥ 0,
-                // but in f32 it rounds to values down to −1.2e-7 just below q = 1: clamp.
-                (1.0 + q * (-22.0 / 9.0 + q * (17.0 / 9.0 - q * (4.0 / 9.0)))).max(0.0)
-            }
+            Falloff::Wyvill => wyvill(q),
+            Falloff::Soft => soft(q),
         }
     }
 

@@ -44,8 +44,8 @@ pub struct Args {
     /// Sub-cell levels below the 8³ leaves culled by bounds before evaluating: 0 (whole
     /// leaves), 1 (4³ sub-cells) or 2 (4³ and 2³). The output is the same; only the work
     /// differs (for comparisons)
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(0..=2))]
-    pub sub_leaf: u8,
+    #[arg(long, default_value = "1", value_parser = parse_sub_leaf)]
+    pub sub_leaf: crate::sample::SubLeaf,
     /// Write the grids (surface, color, part; density with --fog) to this .vdb file.
     #[arg(short = 'o', long)]
     pub output: Option<PathBuf>,
@@ -103,6 +103,14 @@ pub fn parse_size(s: &str) -> std::result::Result<u64, String> {
         return Err(format!("{}: it must be at least 1 byte", bad()));
     }
     Ok(bytes as u64)
+}
+
+/// `--sub-leaf`: the number of culled levels below the leaves, 0, 1 or 2.
+fn parse_sub_leaf(s: &str) -> Result<crate::sample::SubLeaf, String> {
+    s.parse::<u8>()
+        .ok()
+        .and_then(crate::sample::SubLeaf::from_levels)
+        .ok_or_else(|| format!("expected 0, 1 or 2 culled levels, got '{s}'"))
 }
 
 /// Half of the machine's memory (`MemTotal` of /proc/meminfo), or 4 GiB if unknown.
@@ -260,7 +268,7 @@ fn build(a: &Args) -> Result<()> {
     };
     let bbox = model_box(&model, (opts.voxel_size / 8.0) as f32)?;
     let opts = SampleOptions {
-        sub_leaf: crate::sample::SubLeaf::from_levels(a.sub_leaf).expect("checked by clap"),
+        sub_leaf: a.sub_leaf,
         ..opts
     };
     let t_bounds = t0.elapsed().as_secs_f64() - t_compile;

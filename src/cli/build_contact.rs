@@ -141,13 +141,8 @@ pub(super) fn build(a: &Args, pair: &ContactPair) -> Result<()> {
         Some(h) => Resolution::VoxelSize(h),
         None => Resolution::Voxels(a.res),
     };
-    let b = sample_pair(
-        pair,
-        res,
-        a.band,
-        crate::sample::SubLeaf::from_levels(a.sub_leaf).expect("checked by clap"),
-    )
-    .with_context(|| format!("cannot build {}", a.model))?;
+    let b = sample_pair(pair, res, a.band, a.sub_leaf)
+        .with_context(|| format!("cannot build {}", a.model))?;
     let c = &b.contact;
     let mut outputs = Vec::new();
     let mut grids = vec!["surface", "surface_a", "surface_b", "color", "part"];

@@ -16,7 +16,7 @@ pub(crate) struct Region {
     pub tiles: Vec<(TileLevel, IVec3)>,
     pub counters: Counters,
     /// The pruned program of each leaf of `leaves` (same order), kept only while a 128-cell
-    /// is sampled: its attribute pass ([`attributes`]) evaluates on it.
+    /// is sampled: its attribute pass ([`attributes`]) evaluates on it (none without attributes).
     pub programs: Vec<Program>,
 }
 
@@ -166,8 +166,6 @@ pub(crate) fn descend_fine(model: &Model, lat: &Lattice, jobs: &[CellJob<'_>]) -
             cx.fine(job.origin, 128, job.program, &mut r);
             if lat.attributes {
                 attributes(model, lat, job.origin, &mut r, &mut ev, &mut batch);
-            } else {
-                r.programs.clear();
             }
             if job.clip.is_some() {
                 r.counters = Counters::new();
@@ -278,13 +276,14 @@ impl Fine<'_, '_> {
                 }
             }
             Class::Straddle(bounds) => {
+                // A 128-cell comes pruned from the coarse phase: borrowed, not copied.
                 let p = if bounds.is_empty() {
-                    prog.clone()
+                    std::borrow::Cow::Borrowed(prog)
                 } else {
-                    prog.prune_with(model, &bounds)
+                    std::borrow::Cow::Owned(prog.prune_with(model, &bounds))
                 };
                 if size == 8 {
-                    leaf(model, lat, origin, p, out, self.ev, self.batch);
+                    leaf(model, lat, origin, p.into_owned(), out, self.ev, self.batch);
                 } else if size == 128 {
                     // The eight 64-children in parallel, so that a model with fewer straddling
                     // 128-cells than threads still uses them all; merged in child order, as
@@ -407,8 +406,10 @@ fn leaf(
         color: Box::new(Leaf::from_parts(origin, [[0.0; 3]; LEAF_SIZE], todo)),
         part: Box::new(Leaf::from_parts(origin, [0; LEAF_SIZE], todo)),
     });
-    // Kept for the cell's attribute pass.
-    out.programs.push(prog);
+    if lat.attributes {
+        // Kept for the cell's attribute pass.
+        out.programs.push(prog);
+    }
 }
 
 /// The attribute pass of one 128-cell whose leaves `fine` has sampled: colour and part are
