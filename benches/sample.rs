@@ -1,4 +1,4 @@
-//! Benchmarks of the adaptive sampler and the narrow band on `helix-1000` (issue 3):
+//! Benchmarks of the adaptive sampler and the narrow band on `helix-1000`:
 //! * `helix-1000/sample+narrow_band/{256,512,1024}`: the whole build of the level set; the
 //!   time should grow at most 4.5× per doubling of the resolution (surface-bound work);
 //! * `helix-1000/sample/{256,512,1024}`: sampling alone, with the field evaluations as the

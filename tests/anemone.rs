@@ -1,4 +1,4 @@
-//! The sea anemone on its rock (issue 9, item 5): the base follows the rock (no gap, no
+//! The sea anemone on its rock: the base follows the rock (no gap, no
 //! penetration, checked along the rock surface under the base) and the tentacles follow the
 //! golden-angle phyllotaxis (measured on the grid against θ_n = n·π(3 − √5), r_n = c√n).
 

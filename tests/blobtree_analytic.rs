@@ -1,6 +1,6 @@
-//! BlobTree fields against analytic values (MATH.md §1–4).
+//! BlobTree fields against analytic values (docs/math.md §1–4).
 //!
-//! Every expected value here is computed in the test, in f64, from the formulas of MATH.md
+//! Every expected value here is computed in the test, in f64, from the formulas of docs/math.md
 //! (fall-offs, distances to skeletons, operator rules, Barr's warps) or from hand-computed
 //! geometry; the code under test only supplies the value being checked.
 
@@ -181,7 +181,7 @@ fn strength_multiplies_the_field() {
 
 #[test]
 fn point_gradient_is_the_chain_rule_formula() {
-    // MATH.md §1.2: ∇f = −(6/R²)(1 − d²/R²)²(p − c) (Wyvill),
+    // docs/math.md §1.2: ∇f = −(6/R²)(1 − d²/R²)²(p − c) (Wyvill),
     // (2/R²)(−22/9 + (34/9)q − (12/9)q²)(p − c) (soft), times the strength.
     let c = DVec3::new(0.2, 0.3, -0.1);
     let (r, s) = (0.6, 1.3);
@@ -276,7 +276,7 @@ fn segment_with_soft_falloff_has_its_surface_at_r() {
     assert_eq!(field(&m, DVec3::new(2.0 * r * 1.001, 1.0, 0.0)), 0.0);
 }
 
-/// The round cone of radii r1 at a and r2 at b (MATH.md §1.3 reading 1), checked through a
+/// The round cone of radii r1 at a and r2 at b (docs/math.md §1.3 reading 1), checked through a
 /// frame built in the test: caps, lateral surface, interior and exterior offsets.
 fn check_round_cone(a: DVec3, b: DVec3, r1: f64, r2: f64) {
     let m = compile(&Node::tapered_segment(a.to_array(), b.to_array(), r1, r2));
@@ -812,7 +812,7 @@ fn blend_colour_is_the_field_weighted_mean() {
     assert_eq!(s.part, 2);
     let s = sample(&m, DVec3::new(5.0, 5.0, 5.0));
     assert_color(s.color, dc(RED), 0.0, "nothing: first child");
-    // ⊕n weights by fⁿ (3JSBT's rule, MATH.md §3.2).
+    // ⊕n weights by fⁿ (3JSBT's rule, docs/math.md §3.2).
     let (a, b) = coloured_pair();
     let m3 = compile(&Node::super_blend(3.0, vec![a, b]));
     let p = DVec3::new(0.45, 0.05, 0.0);
@@ -1035,7 +1035,7 @@ fn translate_scale_rotate() {
     );
 }
 
-/// The segment distance (MATH.md §1.3), for expected values.
+/// The segment distance (docs/math.md §1.3), for expected values.
 fn seg_dist(p: DVec3, a: DVec3, b: DVec3) -> f64 {
     let ab = b - a;
     let t = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
@@ -1081,7 +1081,7 @@ fn transform_by_matrix_equals_the_composed_transforms() {
 // ---------------------------------------------------------------------------------------------
 // Warps
 
-/// Barr's bend as documented for Node::Bend (MATH.md §2.7 relabelled): about z over x ∈ [0, d]
+/// Barr's bend as documented for Node::Bend (docs/math.md §2.7 relabelled): about z over x ∈ [0, d]
 /// with rate k = angle/d > 0, the axis at y = 1/k.
 fn bend_forward(p: DVec3, k: f64, d: f64) -> DVec3 {
     let xh = p.x.clamp(0.0, d);
@@ -1283,7 +1283,7 @@ fn twist_rotates_cross_sections_by_rate_times_y() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Lipschitz constants of simple models (MATH.md §4.1–4.2)
+// Lipschitz constants of simple models (docs/math.md §4.1–4.2)
 
 #[test]
 fn global_lipschitz_constants_follow_the_composition_rules() {

@@ -1,4 +1,4 @@
-//! Property tests of the BlobTree over random trees and random boxes (MATH.md §4).
+//! Property tests of the BlobTree over random trees and random boxes (docs/math.md §4).
 //!
 //! The trees mix every primitive and node kind (Σ, ∪, ∩, difference, ⊕n, controlled,
 //! translate, scale, rotate, general affine, twist, taper, bend) up to depth 5, with sizes and

@@ -1,6 +1,6 @@
-//! `whorl csg` and `whorl contact` on the command line (issue 9, items 1 and 3), on Whorl-made
+//! `whorl csg` and `whorl contact` on the command line, on Whorl-made
 //! inputs written with their own transforms (so this runs without pyopenvdb; the OpenVDB
-//! inputs are in tests/grid_ops.rs). Expected values are analytic: ball and lens volumes,
+//! inputs are in tests/grid_ops_openvdb.rs). Expected values are analytic: ball and lens volumes,
 //! the winning side of each CSG from the exact distances.
 
 use std::path::{Path, PathBuf};

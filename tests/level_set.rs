@@ -1,4 +1,4 @@
-//! Acceptance tests of the narrow-band level sets (issue 3): the test shapes `sphere`, `torus`
+//! Acceptance tests of the narrow-band level sets: the test shapes `sphere`, `torus`
 //! and `capsule` at resolutions 64, 128 and 256, sampled and redistanced with the default
 //! options (band 3, second order), against the exact signed distance to their analytic
 //! surfaces. The distances are written out here from the shapes' definitions (a unit sphere; a

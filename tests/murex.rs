@@ -1,4 +1,4 @@
-//! Tests of the *Murex cabritii* model (issue 8, geometry), with expected values from the
+//! Tests of the *Murex cabritii* model's geometry, with expected values from the
 //! chapter's numbers or computed by hand here, never from the code under test:
 //! * the helico-spiral: D/R = 0.341 (eq 10.4), H/R = cot 22.5° = 1 + √2, varices at
 //!   multiples of 116°;
@@ -16,7 +16,7 @@
 //!   sampled surface;
 //! * `whorl build murex --param/--params/--seed` (the seed is the only source of
 //!   randomness: with jitter and bends off, two seeds give the same bytes) and its errors;
-//! * `whorl figures` writes one PNG per figure of the issue, one panel per stage.
+//! * `whorl figures` writes one PNG per figure of the chapter, one panel per stage.
 
 use glam::{DQuat, DVec3, Vec3A};
 use whorl::blobtree::{Model, Node, Skeleton};
@@ -50,7 +50,7 @@ fn spiral_matches_the_chapter_numbers() {
             "H/R at {theta}"
         );
     }
-    // MATH.md §8 table, n = 7 (θ = 2520°): R 1.2550, H 3.0298, D 0.4278.
+    // docs/math.md §8 table, n = 7 (θ = 2520°): R 1.2550, H 3.0298, D 0.4278.
     assert!((s.radius(2520.0) - 1.2550).abs() < 1e-4);
     assert!((s.height(2520.0) - 3.0298).abs() < 1e-4);
     assert!((s.size(2520.0) - 0.4278).abs() < 1e-4);
@@ -621,7 +621,7 @@ fn build_takes_murex_parameters_and_the_seed() {
 
 #[test]
 fn figures_writes_one_png_per_figure() {
-    // The figures of issue 8 item 9 and their panel counts (the chapter's captions).
+    // The chapter's figures that `whorl figures` renders and their panel counts (the chapter's captions).
     let want = [
         ("10.1", 1),
         ("10.4", 3),

@@ -1,4 +1,4 @@
-//! Acceptance tests of the adaptive sampler (issue 3), with expected values from brute-force
+//! Acceptance tests of the adaptive sampler, with expected values from brute-force
 //! oracles written here, never from re-running the code under test:
 //! * surface-bound work on `helix-1000` at res 256 and 512: field evaluations ≤ 2.5 × active
 //!   voxels of the level set; primitive evaluations per field evaluation ≤ 3 × the mean number

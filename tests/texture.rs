@@ -1,4 +1,4 @@
-//! Acceptance tests of the texture nodes (issue 7). Expected values come from the definitions
+//! Acceptance tests of the texture nodes. Expected values come from the definitions
 //! written out here (the blend weight bound, the bend and twist maps, the stripe and checker
 //! rules, the sRGB decoding formula), not from the code under test.
 //!

@@ -1,4 +1,4 @@
-//! Acceptance tests of local thickness (issue 10), on level sets made by the real pipeline
+//! Acceptance tests of local thickness, on level sets made by the real pipeline
 //! (BlobTree → sampler → narrow band) of shapes whose local thickness is known exactly:
 //!
 //! * a spherical shell, outer radius r2, inner r1 (`difference(point r2, point r1)`, whose
@@ -9,57 +9,20 @@
 //! * a tube (a circle primitive, a torus): τ = 2·visible radius;
 //! * a shell with a thin spot (the inner sphere off centre by e along +x): the thinnest wall,
 //!   r2 − r1 − e, is on the +x axis, and the maximal ball there has exactly that diameter;
-//! * saturation under `max_thickness`;
-//! * a cross-check against the `localthickness` Python package (Dahl & Dahl) on the dense
-//!   occupancy of the same voxels (tools/thickness_check.py; fails, never skips, when the
-//!   package is missing: `tools/test` installs it);
-//! * a shell written by OpenVDB itself (pyopenvdb), read back with the `vdb-rs` reader.
+//! * saturation under `max_thickness`.
+//!
+//! The cross-checks against the `localthickness` package and a shell written by OpenVDB are
+//! in `thickness_oracles.rs` (feature `oracles`).
 //!
 //! "Within 0.5 voxel over at least 95 % of the wall voxels" is checked over every measured
 //! interior voxel.
 
-use std::process::Command;
+mod thickness_util;
 
-use glam::{DVec3, IVec3};
-use whorl::blobtree::{Model, Node};
-use whorl::level_set::thickness::{
-    Measure, ReportOptions, Thickness, ThicknessOptions, report, thickness,
-};
-use whorl::level_set::{LevelSet, narrow_band};
-use whorl::sample::{SampleOptions, sample};
-
-fn level_set(tree: &Node, res: u32) -> LevelSet {
-    let model = Model::compile(tree).unwrap();
-    let opts = SampleOptions::for_resolution(&model, res, 3.0).unwrap();
-    narrow_band(sample(&model, &opts).unwrap(), &Default::default())
-}
-
-fn shell(r2: f64, r1: f64) -> Node {
-    Node::difference(vec![Node::point([0.0; 3], r2), Node::point([0.0; 3], r1)])
-}
-
-/// Fraction of the measured voxels accepted by `keep` whose thickness is within `tol`
-/// voxels of `expect` (world units), with their count and mean.
-fn within(t: &Thickness, expect: f64, tol: f64, keep: impl Fn(DVec3) -> bool) -> (f64, u64, f64) {
-    let h = t.voxel_size;
-    let (mut n, mut ok, mut sum) = (0u64, 0u64, 0.0f64);
-    for (ijk, v) in t.grid.active_voxels() {
-        let p = ijk.as_dvec3() * h;
-        if !keep(p) {
-            continue;
-        }
-        n += 1;
-        sum += v as f64;
-        if (v as f64 - expect).abs() <= tol * h {
-            ok += 1;
-        }
-    }
-    (ok as f64 / n.max(1) as f64, n, sum / n.max(1) as f64)
-}
-
-fn measure(ls: &LevelSet) -> Thickness {
-    thickness(ls, &ThicknessOptions::default()).unwrap()
-}
+use glam::DVec3;
+use thickness_util::{eccentric, level_set, measure, shell, within};
+use whorl::blobtree::Node;
+use whorl::level_set::thickness::{Measure, ReportOptions, ThicknessOptions, report, thickness};
 
 #[test]
 fn spherical_shell_at_several_resolutions() {
@@ -141,14 +104,6 @@ fn slab_and_tube() {
             frac * 100.0
         );
     }
-}
-
-/// The eccentric shell: outer sphere r2 at the origin, inner r1 at (e, 0, 0).
-fn eccentric(r2: f64, r1: f64, e: f64) -> Node {
-    Node::difference(vec![
-        Node::point([0.0; 3], r2),
-        Node::point([e, 0.0, 0.0], r1),
-    ])
 }
 
 #[test]
@@ -255,197 +210,4 @@ fn saturation_under_max_thickness() {
     let r = report(&lim, &ReportOptions::default());
     assert_eq!(r.saturated.voxels, lim.stats.saturated_voxels);
     assert!(r.max.unwrap() < max + 0.5 * h);
-}
-
-/// The dense occupancy (φ < 0) of a level set's bounding box.
-fn dense_occupancy(ls: &LevelSet) -> (Vec<u8>, [usize; 3], IVec3) {
-    let (lo, hi) = ls.surface.active_bbox().unwrap();
-    let (lo, hi) = (lo - IVec3::ONE, hi + IVec3::ONE);
-    let n = (hi - lo + IVec3::ONE).as_uvec3();
-    let mut occ = vec![0u8; (n.x * n.y * n.z) as usize];
-    let mut acc = ls.surface.accessor();
-    let mut i = 0;
-    for x in lo.x..=hi.x {
-        for y in lo.y..=hi.y {
-            for z in lo.z..=hi.z {
-                occ[i] = (acc.get(IVec3::new(x, y, z)) < 0.0) as u8;
-                i += 1;
-            }
-        }
-    }
-    (occ, [n.x as usize, n.y as usize, n.z as usize], lo)
-}
-
-fn mean_voxels(t: &Thickness) -> (f64, u64) {
-    let (mut s, mut n) = (0.0, 0u64);
-    for (_, v) in t.grid.active_voxels() {
-        s += v as f64;
-        n += 1;
-    }
-    (s / n as f64 / t.voxel_size, n)
-}
-
-#[test]
-fn cross_check_with_localthickness() {
-    let dir = tempfile::tempdir().unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tools/thickness_check.py");
-    for (name, tree, res) in [
-        ("shell", shell(1.0, 0.7), 64u32),
-        ("thin spot", eccentric(1.0, 0.7, 0.15), 64),
-        (
-            "tube",
-            Node::circle([0.0; 3], [0.0, 1.0, 0.0], 1.0, 0.2),
-            64,
-        ),
-    ] {
-        let ls = level_set(&tree, res);
-        let t = measure(&ls);
-        let (ours, n) = mean_voxels(&t);
-        let (occ, shape, _) = dense_occupancy(&ls);
-        let path = dir.path().join("occ.raw");
-        std::fs::write(&path, &occ).unwrap();
-        let out = Command::new("python3")
-            .arg(script)
-            .arg("local")
-            .arg(&path)
-            .args(shape.map(|v| v.to_string()))
-            .output()
-            .expect("python3 runs");
-        assert!(
-            out.status.success(),
-            "tools/thickness_check.py failed (is `localthickness` installed? tools/test installs it): {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let theirs = v["mean_thickness"].as_f64().unwrap();
-        assert_eq!(v["voxels"].as_u64().unwrap(), n, "{name}: the same voxels");
-        println!(
-            "{name} res {res}: mean thickness ours {ours:.3} voxels, localthickness {theirs:.3} ({:+.3})",
-            theirs - ours
-        );
-        assert!(
-            (theirs - ours).abs() <= 1.0,
-            "{name}: ours {ours:.3}, localthickness {theirs:.3}"
-        );
-    }
-}
-
-/// The level set of the grid "surface" of a `.vdb` file (OpenVDB's own writer).
-fn read_vdb_level_set(path: &std::path::Path) -> LevelSet {
-    let g = whorl::io::vdb::read_grid(path, "surface").unwrap();
-    let whorl::io::vdb::GridData::Float(surface) = g.data else {
-        panic!("not float")
-    };
-    let h = g.transform.as_uniform().unwrap().voxel_size;
-    LevelSet {
-        color: surface.topology_copy([0.0f32; 3]),
-        part: surface.topology_copy(0i32),
-        band: surface.background() as f64 / h,
-        surface,
-        voxel_size: h,
-    }
-}
-
-#[test]
-fn a_shell_written_by_openvdb() {
-    let dir = tempfile::tempdir().unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tools/thickness_check.py");
-    let vdb = dir.path().join("shell.vdb");
-    let (r2, r1, h) = (1.0, 0.7, 0.025);
-    let out = Command::new("/usr/bin/python3")
-        .args([script, "openvdb-shell"])
-        .arg(&vdb)
-        .args([r2, r1, h].map(|v| v.to_string()))
-        .output()
-        .expect("/usr/bin/python3 runs");
-    assert!(
-        out.status.success(),
-        "pyopenvdb shell failed (tools/test installs python3-openvdb): {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    // Library level: the same acceptance as the sampled shells.
-    let ls = read_vdb_level_set(&vdb);
-    let t = measure(&ls);
-    let (frac, n, mean) = within(&t, r2 - r1, 0.5, |_| true);
-    println!(
-        "OpenVDB shell: h {h}, t = {:.1} voxels, {n} wall voxels, {:.2} % within 0.5 voxel, mean {:+.3} voxel",
-        (r2 - r1) / h,
-        frac * 100.0,
-        (mean - (r2 - r1)) / h
-    );
-    assert!(frac >= 0.95);
-
-    // Through the command line, every output.
-    let p = |name: &str| dir.path().join(name);
-    let run = Command::new(env!("CARGO_BIN_EXE_whorl"))
-        .arg("thickness")
-        .arg(&vdb)
-        .args(["--min", "0.25", "--size", "320x240"])
-        .arg("--report")
-        .arg(p("t.json"))
-        .arg("--histogram")
-        .arg(p("t.png"))
-        .arg("-o")
-        .arg(p("out.vdb"))
-        .arg("--mesh")
-        .arg(p("t.ply"))
-        .arg("--preview")
-        .arg(p("preview.png"))
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let r: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(p("t.json")).unwrap()).unwrap();
-    for k in [
-        "min",
-        "mean",
-        "std",
-        "max",
-        "percentiles",
-        "histogram",
-        "area_below_min",
-        "thin_regions",
-    ] {
-        assert!(r.get(k).is_some(), "report key {k}");
-    }
-    for k in ["5", "25", "50", "75", "95"] {
-        let v = r["percentiles"][k].as_f64().unwrap();
-        assert!((v - (r2 - r1)).abs() <= 0.5 * h, "percentile {k} = {v}");
-    }
-    assert!((r["mean"].as_f64().unwrap() - (r2 - r1)).abs() <= 0.5 * h);
-    assert_eq!(r["area_below_min"].as_f64().unwrap(), 0.0);
-    assert!(r["thin_regions"].as_array().unwrap().is_empty());
-    let bins: u64 = r["histogram"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|b| b["count"].as_u64().unwrap())
-        .sum();
-    assert_eq!(bins, r["measured_voxels"].as_u64().unwrap());
-    // The thickness grid beside the surface.
-    let f = whorl::io::vdb::read(&p("out.vdb")).unwrap();
-    let names: Vec<&str> = f.grids.iter().map(|g| g.name.as_str()).collect();
-    assert_eq!(names, ["surface", "thickness"]);
-    assert_eq!(
-        f.grid("thickness").unwrap().data.active_voxel_count(),
-        r["measured_voxels"].as_u64().unwrap()
-    );
-    // Pictures: PNGs of the asked sizes, not blank.
-    for (name, w, hgt) in [("t.png", 960, 600), ("preview.png", 320, 240)] {
-        let dec = png::Decoder::new(std::fs::File::open(p(name)).unwrap());
-        let mut reader = dec.read_info().unwrap();
-        let mut buf = vec![0; reader.output_buffer_size()];
-        let info = reader.next_frame(&mut buf).unwrap();
-        assert_eq!((info.width, info.height), (w, hgt), "{name}");
-        let first = &buf[..3];
-        let other = buf.chunks(3).filter(|px| *px != first).count();
-        assert!(other * 50 > buf.len() / 3, "{name} looks blank");
-    }
-    let ply = std::fs::read(p("t.ply")).unwrap();
-    let head = String::from_utf8_lossy(&ply[..ply.len().min(400)]).to_string();
-    assert!(head.starts_with("ply") && head.contains("red"), "{head}");
 }

@@ -1,4 +1,4 @@
-//! The Fidget anchor benchmark of Whorl (issue 11, "Anchor benchmarks"): the `helix-N`
+//! The Fidget anchor benchmark of Whorl: the `helix-N`
 //! model meshed by Fidget (interval octree + manifold dual contouring, JIT evaluation)
 //! and by Whorl (adaptive narrow-band sampling + marching cubes) at the same voxel size and
 //! thread count.
