@@ -1,4 +1,4 @@
-//! Attribute extension (MATH.md 6.7, after Adalsteinsson & Sethian 1999):
+//! Attribute extension (docs/math.md §6.7, after Adalsteinsson & Sethian 1999):
 //! carrying values such as colour or a part label off the interface along
 //! the characteristics of the distance field, in the same march.
 
@@ -204,8 +204,8 @@ pub trait Extension {
     /// update, already accepted), weights `≥ 0`.
     ///
     /// The weight of an axis is proportional to the one-sided derivative of
-    /// the distance along it: `T − a_d` for a first-order term (MATH.md
-    /// 6.7) and `(3/2)(T − t̃_d)`, `t̃_d = (4T₁ − T₂)/3`, for a second-order
+    /// the distance along it: `T − a_d` for a first-order term (docs/math.md
+    /// §6.7) and `(3/2)(T − t̃_d)`, `t̃_d = (4T₁ − T₂)/3`, for a second-order
     /// term.
     fn extend(&mut self, node: usize, upwind: &[(usize, f32)]);
 }

@@ -1,4 +1,4 @@
-//! Interface initialisation from a non-distance field (MATH.md 6.6).
+//! Interface initialisation from a non-distance field (docs/math.md §6.6).
 
 use crate::domain::Domain;
 use crate::extend::{Crossing, Extension, InterfaceNode};

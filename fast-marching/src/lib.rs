@@ -98,7 +98,7 @@ pub fn march<D: Domain + ?Sized>(
 
 /// [`march`] extending attributes in the same pass: every accepted node
 /// gets the weighted combination of the attributes of the upwind
-/// neighbours its distance was computed from (MATH.md 6.7, weights
+/// neighbours its distance was computed from (docs/math.md §6.7, weights
 /// `T − a_d`; see [`Extension::extend`]); a single upwind neighbour is
 /// copied. Known nodes keep their attributes, unreached nodes are left
 /// unchanged.
@@ -146,7 +146,7 @@ pub fn march_signed_with<D: Domain + ?Sized, E: Extension>(
     Marcher::new().march_signed(domain, phi, frozen, options, extension)
 }
 
-/// Interface initialisation from a non-distance field (MATH.md 6.6).
+/// Interface initialisation from a non-distance field (docs/math.md §6.6).
 ///
 /// `phi` holds φ₀ = iso − f (negative inside). Every node with a sign
 /// change to an axis neighbour is set, with its sign kept, to

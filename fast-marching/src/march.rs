@@ -1,4 +1,4 @@
-//! The fast marching method (MATH.md 6.2–6.4) and its options.
+//! The fast marching method (docs/math.md §6.2–6.4) and its options.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -22,7 +22,7 @@ pub enum Order {
 /// interface node.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum InitMethod {
-    /// MATH.md 6.6 as in OpenVDB `InitSdf` and scikit-fmm:
+    /// docs/math.md §6.6 as in OpenVDB `InitSdf` and scikit-fmm:
     /// `|φ| = h / sqrt(Σ_d 1/δ_d²)` over the axes that have a crossing.
     /// Exact for planes whose interface nodes cross on every axis with a
     /// non-zero normal component, but an axis without a crossing
@@ -226,7 +226,7 @@ pub(crate) struct Update {
 impl Update {
     /// The upwind neighbours used, with extension weights `√α_d (T − t̃_d)`
     /// (proportional to the one-sided derivative of `T` along each axis,
-    /// i.e. `T − a_d` for first-order terms; MATH.md 6.7).
+    /// i.e. `T − a_d` for first-order terms; docs/math.md §6.7).
     #[inline]
     fn upwind(&self) -> ([(usize, f32); 3], usize) {
         let mut out = [(0usize, 0.0f32); 3];
@@ -238,7 +238,7 @@ impl Update {
 }
 
 /// Solves the upwind update at `node` from its usable known neighbours:
-/// the unique `T` with `Σ_d α_d max(T − t̃_d, 0)² = h²` (MATH.md 6.2/6.3;
+/// the unique `T` with `Σ_d α_d max(T − t̃_d, 0)² = h²` (docs/math.md §6.2/6.3;
 /// the left side is increasing in `T`, so including the axes in order of
 /// increasing `t̃` and stopping when the root is `<=` the next `t̃` finds
 /// it). Returns `None` when no neighbour is usable.

@@ -88,7 +88,7 @@ fn init_errors(n: usize, init: InitMethod, field: fn([f64; 3]) -> f64) -> (f64, 
 
 #[test]
 fn crossing_init_is_first_order_with_bounded_error() {
-    // MATH.md 6.6 as written: axes without a crossing are ignored, so the
+    // docs/math.md §6.6 as written: axes without a crossing are ignored, so the
     // error is O(h) (bounded by (1 - 1/sqrt 3) h), and it halves with h.
     for field in [sphere_sdf as fn([f64; 3]) -> f64, blob_phi0] {
         let e: Vec<_> = SIZES

@@ -1,4 +1,4 @@
-//! Interval and Lipschitz bounds of a program over an axis-aligned box (MATH.md §4).
+//! Interval and Lipschitz bounds of a program over an axis-aligned box (docs/math.md §4).
 //!
 //! For each instruction: a natural interval (primitives from the distance range of the box to
 //! the skeleton, operators by monotone interval rules), and a local Lipschitz constant; the two

@@ -5,7 +5,7 @@
 //! program, not 512 tree walks. A single point is a batch of one: point and batch results are
 //! identical bit for bit.
 //!
-//! Attribute rules (MATH.md §3.2): Σ weights colours by the positive child fields (first
+//! Attribute rules (docs/math.md §3.2): Σ weights colours by the positive child fields (first
 //! child's colour where all are 0); ⊕n by f_iⁿ; ∪ and ∩ take the winning child's attributes;
 //! the difference keeps the base's colour and part (the cut surface is the base material);
 //! a controlled blend takes the winning group's Σ rule. The part id of a blend is the part of

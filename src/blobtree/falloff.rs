@@ -2,7 +2,7 @@
 //!
 //! Both filters are evaluated on the squared, normalised distance q = d²/R² (no square root),
 //! are 1 on the skeleton, decrease monotonically and reach 0 at the radius of influence R
-//! (q = 1). MATH.md §1.2 has the table of constants used here.
+//! (q = 1). docs/math.md §1.2 has the table of constants used here.
 
 use serde::{Deserialize, Serialize};
 
@@ -115,7 +115,7 @@ impl Falloff {
         }
     }
 
-    /// The largest |dg/dd| over distances in [d_lo, d_hi] (MATH.md §4.1), for influence radius R.
+    /// The largest |dg/dd| over distances in [d_lo, d_hi] (docs/math.md §4.1), for influence radius R.
     pub fn slope_bound(self, d_lo: f64, d_hi: f64, r: f64) -> f64 {
         if d_lo >= r {
             return 0.0;
@@ -152,7 +152,7 @@ mod tests {
     fn slopes_match_the_table() {
         assert!((Falloff::Wyvill.max_slope() - 1.717300).abs() < 1e-6);
         assert!((Falloff::Soft.max_slope() - 1.58343).abs() < 1e-5);
-        // The 0.5-iso slopes of MATH.md §1.2.
+        // The 0.5-iso slopes of docs/math.md §1.2.
         let w = Falloff::Wyvill;
         assert!((w.slope_at(w.iso_u(), 1.0) - 1.716776).abs() < 1e-6);
         assert!((Falloff::Soft.slope_at(0.5, 1.0) - 19.0 / 12.0).abs() < 1e-9);

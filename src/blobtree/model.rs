@@ -573,7 +573,7 @@ impl Builder {
     }
 
     /// Folds the warp chains into each primitive's `chain_norm` and Lipschitz constant, then
-    /// propagates the constants up the program (MATH.md §4.2).
+    /// propagates the constants up the program (docs/math.md §4.2).
     fn finish_lipschitz(&mut self) {
         // Per space: ‖pre‖ · sup ‖J_{D⁻¹}‖ over the space's inner support, times its parent's.
         let mut factor = vec![1.0f32; self.spaces.len()];

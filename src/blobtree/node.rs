@@ -314,7 +314,7 @@ pub enum Skeleton {
         b: Vector,
     },
     /// A tapered line: the visible radius varies linearly from the primitive's `radius` at `a`
-    /// to `end_radius` at `b`. Reading 1 of MATH.md §1.3: the surface is exactly the convex
+    /// to `end_radius` at `b`. Reading 1 of docs/math.md §1.3: the surface is exactly the convex
     /// hull of the two end spheres (a round cone), the field a fall-off of its distance.
     TaperedSegment {
         /// Start (visible radius = the primitive's radius).
@@ -354,7 +354,7 @@ pub enum Skeleton {
     },
 }
 
-/// Controlled blending f_control(groups)(children): MATH.md §2.5.
+/// Controlled blending f_control(groups)(children): docs/math.md §2.5.
 ///
 /// The rule: f = max_k Σ_{i ∈ G_k} f_i, the union of the group sums; a child listed in no
 /// group forms a group of its own. Indices are 0-based (the chapter counts from 1). This is
@@ -422,7 +422,7 @@ pub const MAX_CHILDREN: usize = 1 << 20;
 ///
 /// Fields that are optional in a scene file have the defaults shown. Transforms and warps map
 /// the *shape*: `Translate { offset }` moves the child by `offset`; evaluation applies the
-/// inverse map to the query point (MATH.md §2.7).
+/// inverse map to the query point (docs/math.md §2.7).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Node {
     /// A skeletal primitive.
@@ -554,7 +554,7 @@ pub enum Node {
         /// The child.
         child: Box<Node>,
     },
-    /// Bend by `degrees` about the z-axis over `distance` units along +x (Barr's bend, MATH.md
+    /// Bend by `degrees` about the z-axis over `distance` units along +x (Barr's bend, docs/math.md
     /// §2.7, relabelled): the part x ∈ [0, distance] curls toward +y (for positive angles) about
     /// an axis parallel to z at y = 1/k, k = angle/distance; x < 0 stays, x > distance continues
     /// rigidly along the bent tangent.

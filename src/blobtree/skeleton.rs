@@ -3,7 +3,7 @@
 //! Every shape answers with an *offset vector* v whose length is the effective distance that
 //! the fall-off sees and whose direction is the gradient of that distance, so that every
 //! primitive shares one field and gradient formula: f = s·g(|v|²/R²), ∇f = s·g'(q)·2v/R².
-//! Formulas: MATH.md §1.3.
+//! Formulas: docs/math.md §1.3.
 
 use glam::Vec3A;
 
@@ -26,7 +26,7 @@ pub enum Shape {
         /// 1/|ab|² (0 for a degenerate segment).
         inv_len2: f32,
     },
-    /// Round cone (reading 1 of MATH.md §1.3): convex hull of a sphere of radius r1 at a and
+    /// Round cone (reading 1 of docs/math.md §1.3): convex hull of a sphere of radius r1 at a and
     /// r2 at a + h·axis; the effective distance is max(0, sd + r_max).
     RoundCone {
         /// Start.

@@ -1,4 +1,4 @@
-//! Warps: twist, taper and bend (MATH.md §2.7), stored as shape deformations D and evaluated
+//! Warps: twist, taper and bend (docs/math.md §2.7), stored as shape deformations D and evaluated
 //! with their inverse: F(X) = f(D⁻¹(X)).
 //!
 //! Each warp gives its inverse map with the Jacobian (for exact gradients), box enclosures

@@ -123,7 +123,7 @@ pub fn default_max_memory() -> u64 {
     total.map_or(4 << 30, |t| t / 2)
 }
 
-/// The JSON report (DESIGN.md, command line).
+/// The JSON report (docs/design.md, "The report").
 #[derive(Serialize)]
 struct Report {
     model: String,

@@ -4,7 +4,7 @@
 //! [`crate::grid::ops::contact()`] gives the deformed objects and their union. The `.vdb` holds
 //! `surface` (the union), `surface_a`, `surface_b`, `color` and `part` (1 for A, 2 for B),
 //! as `whorl contact` writes them. Also the library entry points for the figure of the
-//! anemone ([`sample_pair`], [`render_contact`], [`fig_10_1`]).
+//! anemone ([`sample_pair`], [`render_contact`]).
 
 use std::time::Instant;
 

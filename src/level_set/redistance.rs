@@ -1,7 +1,7 @@
 //! From sampled field values to a narrow band: interface voxels from the linear crossings of
 //! φ₀ = iso − f (with the slopes of φ₀ on the axes without a crossing, which makes the
 //! initialisation second order), then fast marching outward and inward to the band's edge,
-//! extending colour and part along the distance (MATH.md §6.6–6.7).
+//! extending colour and part along the distance (docs/math.md §6.6–6.7).
 
 use fast_marching::{InitMethod, Options, Order};
 use rayon::prelude::*;

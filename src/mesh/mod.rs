@@ -4,8 +4,8 @@
 //! - [`extract`]`(&Grid<f32>, voxel_size, &MeshOptions) -> Mesh`: positions and normals.
 //! - [`extract_level_set`]`(&LevelSet, &MeshOptions) -> Mesh`: also vertex colours from the
 //!   `color` grid and part ids from the `part` grid.
-//! - [`write`]`(&Mesh, path)`: `.ply` (binary), `.obj` or `.glb` by extension, atomically.
-//! - [`check`]: closedness, manifoldness, orientation, Euler characteristic, volume.
+//! - [`write()`]`(&Mesh, path)`: `.ply` (binary), `.obj` or `.glb` by extension, atomically.
+//! - [`check()`]: closedness, manifoldness, orientation, Euler characteristic, volume.
 //!
 //! # Method: marching cubes with a generated, face-consistent table
 //! Cells are the cubes whose 8 corners are voxels; a vertex sits on each crossed edge at the

@@ -1,4 +1,4 @@
-//! The sampler's counters: the cost model made visible (DESIGN.md, "Cost model").
+//! The sampler's counters: the cost model made visible (docs/design.md, "Cost model").
 
 use serde::Serialize;
 

@@ -1,4 +1,4 @@
-//! Adaptive sampling of a BlobTree into sparse leaves: the octree descent of DESIGN.md.
+//! Adaptive sampling of a BlobTree into sparse leaves: the octree descent of docs/design.md, "The sampler".
 //!
 //! Cells are cubes of 2^k voxels aligned with the 5-4-3 tree (4096 down to 8, then 4 and 2
 //! inside a leaf for culling only). For each cell the field of the cell's pruned program is

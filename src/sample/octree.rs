@@ -415,7 +415,7 @@ fn leaf(
 /// The attribute pass of one 128-cell whose leaves `fine` has sampled: colour and part are
 /// evaluated, on each leaf's own program, only at the evaluated voxels whose attributes the
 /// narrow band can read. The narrow band reads the attributes of its interface voxels only
-/// (MATH.md §6.7: a voxel with φ₀ = 0 or a face neighbour of the other sign, `φ₀ < 0`
+/// (docs/math.md §6.7: a voxel with φ₀ = 0 or a face neighbour of the other sign, `φ₀ < 0`
 /// deciding the side; the crossing's other voxel is an interface voxel too) and extends them
 /// along the distance, so the others are never read. A face neighbour in another leaf of the
 /// cell is looked up; one outside the cell is unknown here, so a voxel on the cell's boundary

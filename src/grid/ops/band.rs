@@ -96,7 +96,7 @@ pub(super) fn band_options(h: f64, bg: f32) -> Options {
 ///
 /// `phi` must have the right sign at every node and the right signed distance at the nodes
 /// marked `keep`. Interface nodes (a sign change to an axis neighbour) that are not kept get
-/// their distance to the plane through the linear crossings of `phi` (MATH.md §6.6, with
+/// their distance to the plane through the linear crossings of `phi` (docs/math.md §6.6, with
 /// slopes); kept and interface nodes are frozen and every other node is marched (§6.2–6.4),
 /// its attributes in `ext` extended along the distance (§6.7). Nodes beyond the band get
 /// ±`bg`.

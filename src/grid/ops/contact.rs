@@ -1,84 +1,26 @@
-//! Precise contact modelling (PCM, Gascuel 1993; MATH.md §2.6) between two narrow-band level
-//! sets, voxel by voxel.
+//! Precise contact modelling (after Gascuel 1993) between two narrow-band level sets, voxel by
+//! voxel: the objects end on a shared contact surface instead of interpenetrating, and bulge
+//! just outside the contact. docs/math.md §2.6 derives the rules implemented here.
 //!
-//! # From fields to signed distances
-//! MATH.md §2.6 works with fields f (inside where f > c) deformed additively,
-//! `F_i = f_i + s_i`, with `s_i = c − f_j` in the interpenetration region
-//! Ω = {f₁ > c, f₂ > c}: then `F_i = c` exactly where `f_i = f_j`, so both objects share the
-//! contact surface {f₁ = f₂}. Near its surface a field is `f ≈ c − k·φ` with φ the signed
-//! distance (negative inside) and k = |∇f|. Substituting, with one k for both objects,
-//! `φ_i' = φ_i − φ_j` in Ω: zero on the equidistant surface {φ_a = φ_b}, negative on the side
-//! deeper in i. Its gradient `∇φ_i − ∇φ_j` has length up to 2 where the objects press head
-//! on, so the distance-scaled form used here is
-//!
-//! ```text
-//! in Ω = {φa < 0, φb < 0}:   φa' = (φa − φb)/2,   φb' = (φb − φa)/2
-//! ```
-//!
-//! which is the exact signed distance to the mid-surface of two flat faces pressed together.
-//! It has the same sign as φa − φb, so the surface is the same; at the part of ∂Ω that is B's
-//! surface inside A the value jumps from φa to φa/2, both negative, so the sign (the shape) is
-//! continuous and only the distance needs rebuilding, which is done anyway. A keeps
-//! {p ∈ Ω : φa < φb}, B keeps the rest of Ω: they never overlap, and they share the surface
-//! {φa = φb} ∩ Ω, whose rim is the crease ∂A ∩ ∂B.
-//!
-//! *Rigid* (MATH.md §2.6, rigid–deformable): only A deforms, conforming to B's surface:
-//! `F_a = 2c − f_b` inside B, i.e. `φa' = max(φa, −φb)` (the CSG difference A − B) and
-//! `φb' = φb`.
-//!
-//! # The bulge
-//! Outside Ω, within the propagation width w, A is pushed outward: `F_a = f_a + h(r)`, i.e.
-//!
-//! ```text
-//! ψa = φa − h(r)   where φb > 0 (outside B) and r < w;   ψa = φa elsewhere
-//! ```
-//!
-//! with r the distance to Ω, computed by fast marching on the grid from the crossings of
-//! max(φa, φb) (the intersection's field, whose zero set is ∂Ω), not by marching along
-//! gradients; h is MATH.md's two-cubic profile with the errata applied ([`bulge`]): h(0) = 0,
-//! h'(0) = k, h(w/2) = M, h'(w/2) = 0, h(w) = h'(w) = 0, zero for r ≥ w. The slope k matches
-//! the compression across ∂Ω: inside Ω, A is pushed in by φb, whose gradient has length
-//! |∇φb| = 1 (MATH's k = |∇f_j(p₀)| for a distance field), so k = 1 by default. The amplitude
-//! is `M = α·(max_Ω f_b − c)`, in distances `M_a = α·max_Ω(−φb)`: α times the deepest point of
-//! A inside B (measured at A's surface: the voxel maximum of −φb − φa over the voxels within a
-//! voxel of A's surface, which is exact where the surfaces face each other head on, and never
-//! less than the voxel maximum of −φb over Ω). B bulges the same way (ψb, with
-//! `M_b = α·max_Ω(−φa)`, where φa > 0) unless rigid.
-//!
-//! *Slope against amplitude.* The profile rises monotonically to M at w/2 only if
-//! M ≥ k·w/6; for smaller M it overshoots M near r = w/6, and for M = 0 it is still
-//! `k·r(1 − 2r/w)²`, contradicting "α = 0 means no bulge" (MATH.md). So the slope used is
-//! `k = min(slope, 6M/w)`: the matching slope whenever the amplitude allows it, lowered
-//! below that; α = 0 gives no bulge, and the volume is continuous in M.
-//!
-//! *Where both bulges meet.* Near the crease, just outside both objects, both bulges reach
-//! into the same wedge of space. There the same contact rule is applied once more, to the
-//! bulged fields: where ψa < 0 and ψb < 0, `φa' = (ψa − ψb)/2` and `φb' = (ψb − ψa)/2`. (This
-//! contains the Ω rule: in Ω there is no bulge, ψ = φ.) So the deformed objects never overlap
-//! and their shared contact surface continues past the crease as {ψa = ψb}. In the rigid case
-//! `φa' = max(ψa, −φb)`: A's bulge spreads over B's surface but never enters B. The union of
-//! the deformed objects is `min(ψa, ψb)`.
-//!
-//! # Volume
-//! With [`ContactOptions::preserve_volume`], M is not α·depth but the amplitude for which the
-//! deformed object's volume, measured on the grid ([`volume`](super::volume())), equals its
-//! volume before the contact. The volume is increasing in M; the solve is a bracketed
-//! regula falsi (Illinois) on a fast estimate (the same measure over the voxels the
-//! deformation touches, before redistancing), corrected by the volume of the finished grid
-//! until that is within 0.3 % (each object; in the symmetric case A and B are solved in turn,
-//! as they interact only in the wedge).
+//! - In the interpenetration region Ω = {φa < 0, φb < 0}: `φa' = (φa − φb)/2`,
+//!   `φb' = (φb − φa)/2`, so both end on {φa = φb}; *rigid*: `φa' = max(φa, −φb)`, `φb' = φb`.
+//! - Outside Ω, within the width w: `ψ = φ − h(r)`, r the distance to Ω (fast marching from the
+//!   crossings of max(φa, φb)), h the two-cubic [`bulge`] profile with slope
+//!   `k = min(slope, 6M/w)` and amplitude `M = α·depth`, or, with
+//!   [`ContactOptions::preserve_volume`], the amplitude that keeps each object's grid volume
+//!   ([`volume`](super::volume())) within 0.3 %.
+//! - Where both bulges meet, the contact rule once more on ψ; the union is `min(ψa, ψb)`.
 //!
 //! # Grid work
 //! The work happens on a fixed set of 8³ blocks: both inputs' leaves, the blocks of Ω
 //! (found in the overlap of the inputs' active boxes, tiles included) dilated by one, and, near
 //! the contact, the inputs' leaves dilated by enough blocks to hold the bulge. Both distances
-//! are first extended by fast marching from the inputs' bands (the contact surface lies deep
-//! inside both objects, where the inputs hold only ±band·h), with colour and part extended
+//! are first extended by fast marching from the inputs' bands, with colour and part extended
 //! along, over the blocks that meet a box around Ω (grown by half its extent, the width, the
 //! amplitude and the band); farther away only the sign is needed. Each output is then rebuilt
-//! as a narrow band: voxels whose value the construction did not change and that are farther
-//! from every changed voxel than from their own surface keep the input's distance exactly;
-//! the rest is rebuilt by fast marching from the crossings.
+//! as a narrow band: voxels the construction did not change and that are farther from every
+//! changed voxel than from their own surface keep the input's distance exactly; the rest is
+//! rebuilt by fast marching from the crossings.
 //!
 //! Cost: besides the linear passes, two extension marches per object (the first, on the
 //! bands and Ω only, finds the depths that set the width and the amplitude), one march for
@@ -99,7 +41,7 @@ use crate::grid::{LEAF_DIM, LEAF_SIZE, LevelSet};
 /// Magnitude given to nodes the distance extension cannot reach (disconnected blocks).
 const FAR: f32 = 1e30;
 
-/// The bulge profile h(r) of MATH.md §2.6 with its errata applied: for r in [0, w/2]
+/// The bulge profile h(r) of docs/math.md §2.6: for r in [0, w/2]
 /// `c3 r³ + c2 r² + k r` with `c3 = 4(wk − 4M)/w³`, `c2 = 4(3M − wk)/w²`; for r in [w/2, w]
 /// `(4M/w³)(r − w)²(4r − w)`; zero for r ≤ 0 and r ≥ w. So h(0) = 0, h'(0) = k,
 /// h(w/2) = M, h'(w/2) = 0 and h(w) = h'(w) = 0; h ≥ 0 for k, M ≥ 0.

@@ -1,4 +1,4 @@
-//! The grids of an exported level set (DESIGN.md, "Grids in an exported .vdb"): `surface`
+//! The grids of an exported level set (docs/vdb-format.md, "The grids of a Whorl level set"): `surface`
 //! (level set), `color` (vec3s), `part` (int32) and optionally `density` (fog volume).
 
 use std::path::Path;

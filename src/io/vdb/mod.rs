@@ -1,7 +1,7 @@
 //! OpenVDB `.vdb` files: a streaming writer and a bounds-checked reader for Whorl's grids.
 //!
 //! The format is OpenVDB's file version 224 (the layout every OpenVDB since 6.0 reads and
-//! writes); `shared/VDB_FORMAT.md` describes it with the traps. This module is Whorl's own
+//! writes); docs/vdb-format.md describes it with the traps. This module is Whorl's own
 //! code: no C library is involved.
 //!
 //! # What is supported
@@ -19,7 +19,7 @@
 //!   types are kept as bytes).
 //!
 //! # Guarantees
-//! - [`write`] streams: besides the output buffer it holds the encodings of at most 1024
+//! - [`write()`] streams: besides the output buffer it holds the encodings of at most 1024
 //!   leaves at a time (encoded in parallel, written in file order).
 //!   It writes through a temporary name and renames ([`crate::io::write_atomic`]), and the
 //!   same grids always give the same bytes (the file's UUID is a hash of its content).
@@ -125,7 +125,7 @@ pub fn compression_to_string(flags: u32) -> String {
     parts.join(" + ")
 }
 
-/// Options of [`write`].
+/// Options of [`write()`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct WriteOptions {
     /// How value blocks are compressed (default [`Compression::Zip`]).

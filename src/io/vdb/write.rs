@@ -43,7 +43,7 @@ pub fn write(path: &Path, grids: &[VdbGrid], opts: &WriteOptions) -> Result<(), 
     write_refs(path, &refs, opts)
 }
 
-/// [`write`] for borrowed grids.
+/// [`write()`] for borrowed grids.
 pub fn write_refs(
     path: &Path,
     grids: &[VdbGridRef<'_>],

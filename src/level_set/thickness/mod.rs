@@ -1,19 +1,19 @@
-//! Local wall thickness of a level set (MATH.md §7): the diameter of the largest ball inside
+//! Local wall thickness of a level set (docs/math.md §7): the diameter of the largest ball inside
 //! the solid that contains the point (Hildebrand & Rüegsegger 1997), per interior voxel and
 //! per surface voxel.
 //!
 //! # Algorithm
-//! 1. **Interior distance** ([`interior`]): D = −φ is known only within the band. The interior
+//! 1. **Interior distance** (`interior`): D = −φ is known only within the band. The interior
 //!    domain is the band's leaves plus the inside tiles split into leaves (all of them, or,
 //!    under [`ThicknessOptions::max_thickness`], those within reach); fast marching (second
 //!    order, on [`SparseDomain`](crate::grid::SparseDomain)) runs inward from the band's
 //!    interior voxels, frozen, until the interior is exhausted or D exceeds the limit.
-//! 2. **Distance ridge** ([`ridge`]): the voxels next to the medial surface, found as kinks of
+//! 2. **Distance ridge** (`ridge`): the voxels next to the medial surface, found as kinks of
 //!    D along the 26 lattice directions (steep rise from both sides), each with the ball
 //!    centred and sized to sub-voxel accuracy at the kink (two one-sided lines meeting).
-//!    This is the continuous containment criterion of MATH.md §7.2 (no neighbour ball holds
+//!    This is the continuous containment criterion of docs/math.md §7.2 (no neighbour ball holds
 //!    the ball) restricted to where it matters, with real-valued radii.
-//! 3. **Painting** ([`paint`]): balls in decreasing radius, each voxel keeps the first
+//! 3. **Painting** (`paint`): balls in decreasing radius, each voxel keeps the first
 //!    (largest) ball that contains it, τ(x) = 2·max{ r(y) : |x − c(y)| ≤ r(y) + slack }, and
 //!    at least its own ball 2·D(x). Parallel over blocks of 32×128×128 voxels with the balls
 //!    that reach each block; memory is the balls plus a byte per voxel of a block. The few

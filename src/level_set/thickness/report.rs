@@ -1,4 +1,4 @@
-//! The thickness report (MATH.md §7.4): statistics over the measured interior voxels (min,
+//! The thickness report (docs/math.md §7.4): statistics over the measured interior voxels (min,
 //! mean, standard deviation, max, percentiles, a histogram), the saturated voxels counted
 //! apart, the surface map's area-weighted summary, and the thin regions: 26-connected
 //! components of surface points thinner than a minimum, with their size and place.

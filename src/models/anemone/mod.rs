@@ -1,4 +1,4 @@
-//! The sea anemone *Stomphia coccinea* on a rock (the chapter's Fig. 10.1, issue 9): a body
+//! The sea anemone *Stomphia coccinea* on a rock (the chapter's Fig. 10.1): a body
 //! column blended from primitives, an oral disc, tentacles as tapered lines placed by spiral
 //! phyllotaxis and blended to the body, a procedural rock of blended points with seeded
 //! variation, and the anemone's base fitted to the rock by precise contact modelling.
@@ -6,9 +6,9 @@
 //! ```text
 //! B_anemone = Σ(column, pedal disc, oral disc, ∪ tentacle_n)     n = first … first+count−1
 //! tentacle_n: tapered line, root at (r_n cos θ_n, y_disc, r_n sin θ_n),
-//!             θ_n = n·α (α = 137.5078°, the golden angle), r_n = c·√n    (MATH.md §5)
+//!             θ_n = n·α (α = 137.5078°, the golden angle), r_n = c·√n    (docs/math.md §5)
 //! B_rock    = Σ(main lump, side lumps)                              (seeded jitter)
-//! result    = PCM(A = B_anemone, B = B_rock, rigid)                 (MATH.md §2.6)
+//! result    = PCM(A = B_anemone, B = B_rock, rigid)                 (docs/math.md §2.6)
 //! ```
 //!
 //! **Layering.** Models do not sample or touch grids: this module builds the two trees and

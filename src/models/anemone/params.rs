@@ -1,6 +1,6 @@
 //! [`AnemoneParams`]: every number of the sea anemone and its rock.
 //!
-//! The chapter (Fig. 10.1) and the Liang–Nur–Wyvill papers give no constants (MATH.md §9:
+//! The chapter (Fig. 10.1) and the Liang–Nur–Wyvill papers give no constants (docs/math.md §9:
 //! tentacle counts, primitive types and the PCM parameters were not accessible), so every
 //! default below is an estimate from photographs of *Stomphia coccinea* (a squat column
 //! about as wide as tall, a flat oral disc, a few dozen short tapering tentacles splaying
@@ -8,7 +8,7 @@
 //! are in model units (the column is 1 unit tall); angles in degrees. The frame is y up: the
 //! rock's top is near y = 0 under the origin and the anemone stands on it along +y.
 
-/// The golden angle 360°·(2 − φ) = 137.50776…° (MATH.md §5), in degrees.
+/// The golden angle 360°·(2 − φ) = 137.50776…° (docs/math.md §5), in degrees.
 pub const GOLDEN_ANGLE_DEG: f64 = 137.507_764_050_037_85;
 
 /// All parameters (see the module doc). `Default` is the built-in model.
@@ -39,7 +39,7 @@ pub struct AnemoneParams {
     /// Index n of the first tentacle (the n < first positions are left free: the mouth).
     /// Default 3.
     pub tentacle_first: usize,
-    /// The phyllotaxis constant c of r_n = c·√n (MATH.md §5). Default 0.048, so the last
+    /// The phyllotaxis constant c of r_n = c·√n (docs/math.md §5). Default 0.048, so the last
     /// root is at 0.048·√42 ≈ 0.31, near the disc's rim, and neighbours are about c/0.624
     /// ≈ 0.077 apart.
     pub phyllotaxis_c: f64,

@@ -1,4 +1,4 @@
-//! Tentacles placed by spiral phyllotaxis (Vogel 1979, MATH.md §5): the n-th sits at azimuth
+//! Tentacles placed by spiral phyllotaxis (Vogel 1979, docs/math.md §5): the n-th sits at azimuth
 //! θ_n = n·α (α the divergence, by default the golden angle) and radius r_n = c·√n on the
 //! oral disc, and is a tapered line leaning outward in its own azimuthal plane, so its tip
 //! has the same azimuth θ_n. Inner tentacles are short and nearly upright, outer ones longer

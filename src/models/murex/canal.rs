@@ -110,7 +110,7 @@ pub struct AxialBend {
 ///
 /// The bends share one plane on purpose: a rotation between two nested bends makes the
 /// BlobTree's bend enclosures (a ball per box piece) grow with every level and its inverse
-/// meet the bend's cut, so the bounds stop pruning (see the report of issue 8). One roll
+/// meet the bend's cut, so the bounds stop pruning. One roll
 /// outside the bends costs nothing.
 pub fn axial_spine(p: &MurexParams, delta: f64, roll: f64, bends: &[AxialBend]) -> Node {
     let mut n = Node::segment([0.0; 3], [0.0, 1.0, 0.0], p.axial_radius)

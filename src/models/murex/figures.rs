@@ -1,4 +1,4 @@
-//! The set-ups of the chapter's figures 10.4–10.11 as models (issue 8 item 9 renders them).
+//! The set-ups of the chapter's figures 10.4–10.11 as models (`whorl figures` renders them).
 //! All are turned [`upright`] like the full shell, so they overlay it.
 
 use super::aperture::{

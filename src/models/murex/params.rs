@@ -7,7 +7,7 @@
 //! exponent 3, five bump sets per section, 5–6 spines per axial row bent 3°–9° one to three
 //! times, and 7 aperture instances (eq 10.18). Everything else (the spine tables δ_i^w and
 //! α_i, r_a, the canal line, the bump size, the aperture shrink factors, the inside wall) is
-//! in Galbraith's thesis, which was not available (MATH.md §8): the defaults below are
+//! in Galbraith's thesis, which was not available (docs/math.md §8): the defaults below are
 //! estimates from the text and the photograph's description, tuned by looking at renders.
 //! Lengths are in section-frame units (one unit = D(θ) of the instance, see
 //! [`super::spiral`]); angles in degrees.

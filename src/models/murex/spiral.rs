@@ -12,7 +12,7 @@
 //! **Section frame.** P(B, θ) maps B's local frame so that local x points radially away from
 //! the axis, local y along the axis (away from the apex) and local z along the horizontal
 //! tangent of the spiral, pointing back toward the apex (growth is toward local −z). One local
-//! unit is D(θ), the radius of a just-touching circular cross-section (MATH.md §8).
+//! unit is D(θ), the radius of a just-touching circular cross-section (docs/math.md §8).
 
 use glam::DVec3;
 
@@ -50,7 +50,7 @@ impl HelicoSpiral {
     }
 
     /// D(θ) = (R(θ)/sin β)·(ρ − 1)/(ρ + 1), the *radius* of a circular generating curve that
-    /// just touches the next whorl (eq 10.3; MATH.md §8).
+    /// just touches the next whorl (eq 10.3; docs/math.md §8).
     pub fn size(&self, theta: f64) -> f64 {
         self.radius(theta) / self.beta.to_radians().sin() * self.size_ratio_factor()
     }
@@ -114,7 +114,7 @@ mod tests {
     #[test]
     fn chapter_numbers() {
         let s = HelicoSpiral::MUREX;
-        // MATH.md §8 table: θ = 720° → R 0.3380, H 0.8160, D 0.1152.
+        // docs/math.md §8 table: θ = 720° → R 0.3380, H 0.8160, D 0.1152.
         assert!((s.radius(720.0) - 0.338).abs() < 1e-12);
         assert!((s.height(720.0) - 0.8160).abs() < 1e-4);
         assert!((s.size(720.0) - 0.1152).abs() < 1e-4);
