@@ -9,6 +9,7 @@
 
 pub mod blobtree;
 pub mod cli;
+pub mod color;
 pub mod grid;
 pub mod io;
 pub mod level_set;

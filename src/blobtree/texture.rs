@@ -2,54 +2,20 @@
 //! (gradient-interpolated) of the chapter's §10.5, procedural and image textures, and the
 //! four default shell textures of Fig 10.12.
 //!
-//! MATH.md §3.1 gives only a reading of these two methods ([U]: Tigges & Wyvill 1998 could
-//! not be read). The definitions implemented here are:
+//! docs/math.md §3.1 defines what is implemented here (Whorl's reading: the texture paper
+//! could not be read): the texture coordinates of each skeleton at its closest point, in the
+//! primitive's local frame; [`Node::TextureF`](super::Node::TextureF), where every primitive
+//! takes its colour at its own (u, v) and colours blend by the attribute rules of §3.2;
+//! [`Node::TextureG`](super::Node::TextureG), where the point is traced uphill along the
+//! subtree's normalised gradient (at most [`TRACE_STEPS`] steps) to the support surface
+//! {f = [`SUPPORT_LEVEL`]} and parameterised there by the node's [`Support`]. The innermost
+//! texture node decides; texture nodes change attributes only (a pruned `Const` carries
+//! [`Texture::mean`]).
 //!
-//! * **Texture coordinates of a skeleton** (the primitive's own parameterisation, in the
-//!   primitive's local frame, i.e. after every transform and warp above it, so the pattern
-//!   follows twist, taper and bend). With the *closest skeleton point*:
-//!   - point: spherical angles about local y: u = longitude/2π (atan2(z, x)), v = polar/π;
-//!   - segment, tapered segment, cone: u = t ∈ [0, 1], the coordinate of the closest axis
-//!     point from `a` (base) to `b` (apex); v = angle around the axis / 2π;
-//!   - circle: u = angle of the closest ring point around the normal / 2π, v = angle around
-//!     the tube (from the outward radial direction toward the normal) / 2π;
-//!   - disc: u = distance from the centre / disc radius (clamped to 1), v = angle / 2π.
-//!
-//!   Angles around a direction d are measured in the frame (e₁, e₂ = d × e₁), e₁ the world
-//!   axis least aligned with d (the first of x, y, z on ties) made orthogonal to d; for a
-//!   segment along x that is atan2(w·z, w·y), along y atan2(−w·z, w·x). Angles are in [0, 1).
-//! * **Field-interpolated, [`Node::TextureF`](super::Node::TextureF)**: every primitive of
-//!   the subtree takes its colour from the texture at its own (u, v). The colours then
-//!   combine by the attribute rules of MATH.md §3.2 (Σ by the positive fields, ⊕n by fⁿ, ∪/∩
-//!   the winning child, …), so where textured parts blend, their textures blend with weights
-//!   equal to their field contributions.
-//! * **Gradient-interpolated, [`Node::TextureG`](super::Node::TextureG)**: a point p, taken to
-//!   the texture node's frame (through the transforms and warps above the node, as for the
-//!   field), is moved there along the normalised gradient of the subtree's own field (the
-//!   subtree compiled on its own; the streamline of its gradient flow, uphill) to the
-//!   *support surface* S = {f_subtree = [`SUPPORT_LEVEL`]}, an
-//!   inner iso-surface that lies around the skeletons: up to [`TRACE_STEPS`] Newton steps
-//!   along ∇f/|∇f| of length min((L − f)/|∇f|, h_max), h_max a quarter of the smallest
-//!   primitive radius of influence of the subtree; the trace stops early when the field stops
-//!   growing (it keeps the last point where it grew) and does not move points where the field
-//!   or its gradient is 0. The point reached is parameterised by the node's [`Support`]
-//!   (a skeleton, by its closest point as above, or the helico-spiral: θ and the angle around
-//!   the generating curve), in the texture node's frame. The colour is given to every
-//!   primitive of the subtree, so it too blends with the rest of the tree by §3.2. Where
-//!   one primitive's skeleton is the support, the gradient is radial and the trace changes
-//!   neither t nor the angle: the two methods agree there.
-//! * **Nesting**: the innermost texture node above a primitive decides its colour; a
-//!   primitive under no texture node keeps its constant `color`.
-//! * Texture nodes change attributes only: the compiled program, so the field, the gradient,
-//!   the bounds and the pruning, is the same instruction for instruction as without them.
-//!   A subtree that bounds prove constant over a box (a pruned `Const`) carries the texture's
-//!   [`Texture::mean`] colour.
-//!
-//! Colours are linear RGB. Texture coordinates are scaled by the node's `repeat` and shifted by
-//! its `offset`, then wrapped to [0, 1)² (every texture is periodic on the unit square). Image
-//! textures are sampled bilinearly with wrap; texel (i, j) (j counted from the top row) is
-//! centred at ((i + ½)/w, (j + ½)/h). PNG values are sRGB-encoded and are decoded to linear;
-//! EXR values are linear and are clamped to [0, 1].
+//! Colours are linear RGB. Coordinates are scaled by `repeat`, shifted by `offset` and wrapped
+//! to [0, 1)². Image textures are sampled bilinearly with wrap, texel (i, j) (j from the top
+//! row) centred at ((i + ½)/w, (j + ½)/h); PNG values are sRGB and are decoded to linear, EXR
+//! values are linear and are clamped to [0, 1].
 
 use std::path::Path;
 use std::sync::Arc;
@@ -59,6 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use super::node::{Color, Finite, Invalid, Positive, Skeleton};
 use super::skeleton::Shape;
+use crate::color::srgb_to_linear;
 
 /// Support level L of the gradient-interpolated trace (a field of 1 is the skeleton of a lone
 /// primitive of strength 1; the surface is at 0.5).
@@ -446,14 +413,6 @@ impl ImageData {
         let top = at(i, j) * (1.0 - fx) + at(i + 1, j) * fx;
         let bot = at(i, j + 1) * (1.0 - fx) + at(i + 1, j + 1) * fx;
         top * (1.0 - fy) + bot * fy
-    }
-}
-
-fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
     }
 }
 

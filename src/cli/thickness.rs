@@ -356,7 +356,7 @@ const SATURATED: [f32; 3] = [0.55, 0.30, 0.65];
 const NONE: [f32; 3] = [0.6, 0.6, 0.6];
 
 fn lin(c: [f32; 3]) -> [f32; 3] {
-    c.map(crate::render::shade::srgb_to_linear)
+    c.map(crate::color::srgb_to_linear)
 }
 
 impl ColorScale {

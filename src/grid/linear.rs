@@ -14,6 +14,31 @@ const fn axis_shift(axis: usize) -> usize {
     6 - 3 * axis
 }
 
+/// One voxel step from linear index `linear` along `axis` (0 = x, 1 = y, 2 = z), towards + if
+/// `positive`, over leaves stored 512 voxels apiece (`leaf * 512 + offset`): inside the leaf
+/// (7 steps in 8) it is one addition; across a leaf face, `across(leaf)` names the neighbour
+/// leaf (or `None`), and the voxel is the one on that leaf's opposite face. Every neighbour
+/// query over leaves (a grid, its neighbour table, a block of leaves) steps through this.
+#[inline(always)]
+pub fn leaf_step(
+    linear: usize,
+    axis: usize,
+    positive: bool,
+    across: impl FnOnce(usize) -> Option<usize>,
+) -> Option<usize> {
+    let shift = axis_shift(axis);
+    let offset = linear % LEAF_SIZE;
+    let c = (offset >> shift) & 7;
+    if positive && c < 7 {
+        return Some(linear + (1 << shift));
+    }
+    if !positive && c > 0 {
+        return Some(linear - (1 << shift));
+    }
+    let li = across(linear / LEAF_SIZE)?;
+    Some(li * LEAF_SIZE + (offset ^ (7 << shift)))
+}
+
 /// Sentinel of [`LeafNeighbors`]: no neighbour leaf.
 const NONE: u32 = u32::MAX;
 
@@ -69,25 +94,17 @@ impl<T: GridValue> Grid<T> {
     /// For many queries on a fixed topology, [`Grid::leaf_neighbors`] makes all O(1).
     #[inline]
     pub fn neighbor(&self, linear: usize, axis: usize, positive: bool) -> Option<usize> {
-        let shift = axis_shift(axis);
-        let offset = linear % LEAF_SIZE;
-        let c = (offset >> shift) & 7;
-        if positive && c < 7 {
-            return Some(linear + (1 << shift));
-        }
-        if !positive && c > 0 {
-            return Some(linear - (1 << shift));
-        }
-        let leaf = &self.leaves[linear / LEAF_SIZE];
-        let mut o = leaf.origin();
-        o[axis] = o[axis].checked_add(if positive { LEAF_DIM } else { -LEAF_DIM })?;
-        let parent = &self.nodes16[leaf.parent as usize];
-        let li = if internal16_origin(o) == parent.origin {
-            parent.child(internal16_offset(o))? as usize
-        } else {
-            self.leaf_index(o)?
-        };
-        Some(li * LEAF_SIZE + (offset ^ (7 << shift)))
+        leaf_step(linear, axis, positive, |leaf| {
+            let leaf = &self.leaves[leaf];
+            let mut o = leaf.origin();
+            o[axis] = o[axis].checked_add(if positive { LEAF_DIM } else { -LEAF_DIM })?;
+            let parent = &self.nodes16[leaf.parent as usize];
+            if internal16_origin(o) == parent.origin {
+                parent.child(internal16_offset(o)).map(|c| c as usize)
+            } else {
+                self.leaf_index(o)
+            }
+        })
     }
 
     /// The six neighbour leaves of every leaf, for O(1) [`LeafNeighbors::neighbor`] queries.
@@ -134,17 +151,9 @@ impl LeafNeighbors {
     /// Same as [`Grid::neighbor`], from the table.
     #[inline]
     pub fn neighbor(&self, linear: usize, axis: usize, positive: bool) -> Option<usize> {
-        let shift = axis_shift(axis);
-        let offset = linear % LEAF_SIZE;
-        let c = (offset >> shift) & 7;
-        if positive && c < 7 {
-            return Some(linear + (1 << shift));
-        }
-        if !positive && c > 0 {
-            return Some(linear - (1 << shift));
-        }
-        let li = self.leaf(linear / LEAF_SIZE, axis, positive)?;
-        Some(li * LEAF_SIZE + (offset ^ (7 << shift)))
+        leaf_step(linear, axis, positive, |leaf| {
+            self.leaf(leaf, axis, positive)
+        })
     }
 
     /// Heap bytes of the table.

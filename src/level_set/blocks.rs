@@ -12,6 +12,7 @@ use fast_marching::{Domain, Marcher, Options};
 use glam::IVec3;
 use rayon::prelude::*;
 
+use crate::grid::linear::leaf_step;
 use crate::grid::{Grid, LEAF_DIM, LEAF_SIZE, internal16_origin};
 
 const NONE: u32 = u32::MAX;
@@ -31,17 +32,10 @@ impl Domain for LocalDomain {
 
     #[inline]
     fn neighbor(&self, node: usize, axis: usize, positive: bool) -> Option<usize> {
-        let shift = 6 - 3 * axis;
-        let offset = node % LEAF_SIZE;
-        let c = (offset >> shift) & 7;
-        if positive && c < 7 {
-            return Some(node + (1 << shift));
-        }
-        if !positive && c > 0 {
-            return Some(node - (1 << shift));
-        }
-        let li = self.table[node / LEAF_SIZE][2 * axis + positive as usize];
-        (li != NONE).then(|| li as usize * LEAF_SIZE + (offset ^ (7 << shift)))
+        leaf_step(node, axis, positive, |leaf| {
+            let li = self.table[leaf][2 * axis + positive as usize];
+            (li != NONE).then_some(li as usize)
+        })
     }
 }
 

@@ -8,7 +8,7 @@ use std::io::{self, Write};
 use rayon::prelude::*;
 
 use super::mesh::Mesh;
-use super::ply::linear_to_srgb8;
+use crate::color::linear_to_srgb8;
 
 const CHUNK: usize = 1 << 15;
 

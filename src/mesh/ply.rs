@@ -8,21 +8,7 @@ use std::io::{self, Write};
 use rayon::prelude::*;
 
 use super::mesh::Mesh;
-
-/// Linear [0, 1] to an sRGB-encoded byte.
-pub fn linear_to_srgb8(c: f32) -> u8 {
-    let c = if c.is_finite() {
-        c.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let s = if c <= 0.003_130_8 {
-        12.92 * c
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
-    };
-    (s * 255.0 + 0.5) as u8
-}
+use crate::color::linear_to_srgb8;
 
 /// The PLY header for `mesh`.
 pub fn header(mesh: &Mesh) -> String {

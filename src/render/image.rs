@@ -24,8 +24,9 @@ use std::path::Path;
 
 use super::RenderError;
 use super::camera::Camera;
-use super::shade::{linear_to_srgb, shoulder};
+use super::shade::shoulder;
 use super::trace::TraceStats;
+use crate::color::{PngStyle, encode_rgb8_png, linear_to_srgb};
 
 /// The part id stored where a ray misses.
 pub const MISS_PART: i32 = -1;
@@ -54,21 +55,15 @@ pub struct Image {
 }
 
 /// Encodes `RGBRGB…` 8-bit sRGB rows (`width · height · 3` bytes, such as
-/// [`Image::to_srgb8`] or panels of several images side by side) as a PNG.
+/// [`Image::to_srgb8`] or panels of several images side by side) as a picture PNG
+/// ([`PngStyle::PICTURE`]).
 pub fn encode_srgb8_png<W: Write>(
     w: W,
     width: u32,
     height: u32,
     rgb: &[u8],
 ) -> Result<(), png::EncodingError> {
-    let mut enc = png::Encoder::new(w, width, height);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-    enc.set_compression(png::Compression::Best);
-    let mut writer = enc.write_header()?;
-    writer.write_image_data(rgb)?;
-    writer.finish()
+    encode_rgb8_png(w, width, height, rgb, PngStyle::PICTURE)
 }
 
 /// Writes [`encode_srgb8_png`]'s PNG atomically.

@@ -5,6 +5,7 @@
 use glam::Vec3A;
 
 use super::camera::Camera;
+use crate::color::srgb_to_linear;
 
 /// The light rig, in world space.
 #[derive(Clone, Copy, Debug)]
@@ -119,16 +120,6 @@ pub fn background(x: f64, y: f64, width: u32, height: u32) -> [f32; 3] {
     [lin(srgb.x), lin(srgb.y), lin(srgb.z)]
 }
 
-/// sRGB transfer function, decoding: encoded `[0, 1]` → linear.
-#[inline]
-pub fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
 /// The display transform's soft shoulder: the identity up to 0.8, then an exponential
 /// roll-off towards 1, so highlights keep their shape instead of clipping.
 #[inline]
@@ -138,17 +129,6 @@ pub fn shoulder(c: f32) -> f32 {
         c.max(0.0)
     } else {
         K + (1.0 - K) * (1.0 - (-(c - K) / (1.0 - K)).exp())
-    }
-}
-
-/// sRGB transfer function, encoding: linear → encoded `[0, 1]` (clamped).
-#[inline]
-pub fn linear_to_srgb(c: f32) -> f32 {
-    let c = c.clamp(0.0, 1.0);
-    if c <= 0.0031308 {
-        c * 12.92
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
     }
 }
 
@@ -202,14 +182,6 @@ pub fn hammersley(i: u32, n: u32) -> (f32, f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn srgb_round_trips() {
-        for i in 0..=100 {
-            let c = i as f32 / 100.0;
-            assert!((linear_to_srgb(srgb_to_linear(c)) - c).abs() < 1e-5);
-        }
-    }
 
     #[test]
     fn cosine_directions_are_in_the_hemisphere() {

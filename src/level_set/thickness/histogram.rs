@@ -7,6 +7,7 @@ use std::io;
 use std::path::Path;
 
 use super::report::{Report, nice_step};
+use crate::color::{PngStyle, encode_rgb8_png};
 
 /// Look of the plot.
 #[derive(Clone, Debug, PartialEq)]
@@ -353,16 +354,9 @@ pub fn draw_histogram(report: &Report, style: &HistogramStyle) -> Image {
     img
 }
 
-/// Encodes `img` as PNG into `w`.
+/// Encodes `img` as a chart PNG ([`PngStyle::CHART`]) into `w`.
 pub fn encode_png<W: io::Write>(img: &Image, w: W) -> io::Result<()> {
-    let mut enc = png::Encoder::new(w, img.width, img.height);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut writer = enc.write_header().map_err(io::Error::other)?;
-    writer
-        .write_image_data(&img.rgb)
-        .map_err(io::Error::other)?;
-    writer.finish().map_err(io::Error::other)
+    encode_rgb8_png(w, img.width, img.height, &img.rgb, PngStyle::CHART).map_err(io::Error::other)
 }
 
 /// Draws the histogram of `report` and writes it to `path` as PNG, atomically.
