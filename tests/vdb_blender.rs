@@ -7,7 +7,8 @@
 //! mesher on the same file (both put one vertex or one quad per crossed voxel edge of the
 //! zero level set: on murex res 256, 224,116 faces and 224,116 vertices), to 1%.
 //!
-//! These tests fail, never skip, when Blender is missing: `tools/test` installs it.
+//! Compiled with the feature `oracles` only. These tests fail, never skip, when Blender is
+//! missing: `tools/test` installs it.
 
 use std::path::Path;
 use std::process::{Command, Output};

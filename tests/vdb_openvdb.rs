@@ -3,8 +3,8 @@
 //! Whorl reads files that pyopenvdb writes. Expected values come from OpenVDB or from the
 //! analytic surfaces (unit sphere; torus of radii 1 and 0.25), never from the code under test.
 //!
-//! These tests fail, never skip, when OpenVDB is missing: `tools/test` installs it
-//! (`libopenvdb-tools`, `python3-openvdb`).
+//! Compiled with the feature `oracles` only. These tests fail, never skip, when OpenVDB is
+//! missing: `tools/test` installs it (`libopenvdb-tools`, `python3-openvdb`).
 
 mod vdb_util;
 

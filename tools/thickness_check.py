@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Independent oracles for Whorl's thickness tests (tests/thickness.rs).
+"""Independent oracles for Whorl's thickness tests (tests/thickness_oracles.rs).
 
   thickness_check.py local OCC.raw NX NY NZ
       Reads a dense occupancy (uint8, C order, shape NX×NY×NZ, 1 = inside) and runs the
@@ -7,7 +7,9 @@
       That package returns the RADIUS of the largest inscribed ball, in voxels (its distance
       map is the Euclidean distance to the nearest background voxel centre), so the local
       thickness is twice it. Prints JSON: voxels, mean_radius, mean_thickness (voxels).
-      Exits non-zero when the package (or numpy/scipy/matplotlib) is missing.
+      Exits non-zero when the package (or numpy/scipy/matplotlib) is missing. Run it with the
+      Python of the virtual environment tools/test creates (the tests take it from
+      WHORL_PYTHON).
 
   thickness_check.py openvdb-shell OUT.vdb R2 R1 H
       Writes, with pyopenvdb (OpenVDB's own library), a narrow-band level set (half width 3
