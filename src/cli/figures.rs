@@ -14,7 +14,10 @@ use anyhow::{Context, Result, bail};
 
 use crate::blobtree::{Model, Node};
 use crate::level_set::{NarrowBandOptions, narrow_band};
-use crate::render::{RenderOptions, render};
+use glam::DVec3;
+
+use crate::render::section::{Plane, section};
+use crate::render::{RenderGrids, RenderOptions, render, render_grids};
 use crate::sample::{DEFAULT_BAND, SampleOptions, SubLeaf, sample};
 
 /// Options of `whorl figures`.
@@ -79,6 +82,13 @@ pub const FIGURES: &[Figure] = &[
         panels: &["anemone"],
         aspect: 0.75,
         view: (25.0, 35.0),
+    },
+    Figure {
+        id: "10.2",
+        caption: "one half of a longitudinal cross-section of the shell (the hollow murex)",
+        panels: &[crate::models::murex::SECTION_PANEL],
+        aspect: 1.5,
+        view: (0.0, 0.0),
     },
     Figure {
         id: "10.4",
@@ -269,8 +279,35 @@ fn render_panel(
         ao_samples: a.ao,
         ..RenderOptions::new(width, height)
     };
-    let img = render(&ls, &ro)?;
+    let img = if name == crate::models::murex::SECTION_PANEL {
+        let grids = RenderGrids::level_set(&ls);
+        let cut = section(&grids, &fig_10_2_planes());
+        render_grids(
+            &RenderGrids {
+                surface: &cut,
+                ..grids
+            },
+            &ro,
+        )?
+    } else {
+        render(&ls, &ro)?
+    };
     Ok(img.to_srgb8())
+}
+
+/// Figure 10.2's cut of the upright shell (axis y through the apex at the origin, aperture
+/// toward +z): the plane z = 0 through the axis, seen from +z, and one half, x ≥ 0.
+fn fig_10_2_planes() -> [Plane; 2] {
+    [
+        Plane {
+            point: DVec3::ZERO,
+            normal: DVec3::Z,
+        },
+        Plane {
+            point: DVec3::ZERO,
+            normal: DVec3::NEG_X,
+        },
+    ]
 }
 
 /// Samples a contact pair, fits it by contact and renders the union; its sRGB pixels.

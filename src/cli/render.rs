@@ -10,6 +10,7 @@ use crate::blobtree::Model;
 use crate::grid::Grid;
 use crate::io::vdb::{GridClass, GridData, VdbFile, VdbGrid};
 use crate::level_set::{LevelSet, NarrowBandOptions, narrow_band};
+use crate::render::section::{SectionSpec, centre, section};
 use crate::render::{Image, RenderGrids, RenderOptions, render_grids, turntable_views};
 use crate::sample::{DEFAULT_BAND, SampleOptions, sample};
 
@@ -58,9 +59,19 @@ pub struct Args {
     /// For a model: half width of the narrow band, in voxels.
     #[arg(long, default_value_t = DEFAULT_BAND)]
     pub band: f64,
+    /// Cut the level set with a plane and show the cut face: `x`, `y` or `z` (through the
+    /// centre of the surface's box, removing the + side) or `px,py,pz,nx,ny,nz` (a point and
+    /// a normal, world units; the side the normal points to is removed). Repeat to keep the
+    /// intersection of the half-spaces.
+    #[arg(long, value_name = "PLANE", value_parser = parse_section, allow_hyphen_values = true)]
+    pub section: Vec<SectionSpec>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+}
+
+fn parse_section(s: &str) -> Result<SectionSpec, String> {
+    SectionSpec::parse(s)
 }
 
 /// Parses `WIDTHxHEIGHT` (each side 1..=16384).
@@ -108,8 +119,20 @@ fn run_in_pool(a: &Args) -> Result<()> {
     };
     let t_ls = t0.elapsed().as_secs_f64();
     let grids = source.grids()?;
-    if grids.inside_box().is_none() {
+    let Some(c) = centre(&grids) else {
         bail!("{} has no surface to render", a.input);
+    };
+    let planes: Vec<_> = a.section.iter().map(|s| s.plane(c)).collect();
+    let cut = (!planes.is_empty()).then(|| section(&grids, &planes));
+    let grids = match &cut {
+        Some(g) => RenderGrids {
+            surface: g,
+            ..grids
+        },
+        None => grids,
+    };
+    if grids.inside_box().is_none() {
+        bail!("{}: the section leaves no surface to render", a.input);
     }
     let t1 = Instant::now();
     let views = match a.turntable {

@@ -56,6 +56,7 @@
 
 pub mod camera;
 pub mod image;
+pub mod section;
 pub mod shade;
 pub mod trace;
 

@@ -30,6 +30,9 @@ pub fn figure_models() -> Vec<(String, Node)> {
 /// * `fig-10.10-generating-surface`, `-apwhorl`, `-aperture`: eq 10.17, 10.18, 10.19.
 /// * `fig-10.11-opening`, `fig-10.11-inside-wall`: the last section minus the aperture
 ///   (eq 10.20), then with the inside wall (eq 10.21).
+/// * `fig-10.2-section` ([`SECTION_PANEL`]): the hollow shell (`wall`, or
+///   [`FIGURE_WALL`] when unset) whose longitudinal cross-section figure 10.2 shows (the
+///   figure renderer cuts it).
 /// * `murex`: the whole shell (eq 10.23).
 pub fn figure_models_with(p: &MurexParams, seed: u64) -> Vec<(String, Node)> {
     let up = |n: Node| upright(n, end_angle(p));
@@ -140,6 +143,18 @@ pub fn figure_models_with(p: &MurexParams, seed: u64) -> Vec<(String, Node)> {
     };
     out.push(("fig-10.11-inside-wall".into(), up(walled)));
 
+    let hollow = MurexParams {
+        wall: p.wall.or(Some(FIGURE_WALL)),
+        ..p.clone()
+    };
+    out.push((SECTION_PANEL.into(), murex(&hollow, seed)));
+
     out.push(("murex".into(), murex(p, seed)));
     out
 }
+
+/// The set-up of figure 10.2, the hollow murex to be cut along its axis.
+pub const SECTION_PANEL: &str = "fig-10.2-section";
+
+/// The wall thickness of figure 10.2's shell when `wall` is unset (model units).
+pub const FIGURE_WALL: f64 = 0.04;

@@ -30,6 +30,7 @@
 //! | 10.21 | [`body_with_aperture`] (with [`inside_wall`]) |
 //! | 10.22 | [`vb_whorl`] (with [`section_support`]), [`body`] |
 //! | 10.23 | [`murex`] |
+//! | issue 20: `wall` | [`cavity`], [`hollow`] (with [`body_tube_radius`]): B_g's point (eq 10.9, `g_point_radius`·D(θ) of eq 10.3) shrunk by the wall along the helico-spiral (eq 10.1–10.6), subtracted from B_body before eq 10.20 |
 //!
 //! **Indexing.** Whorls count from 0 (w = 0 is the apex whorl, w_count − 1 the body whorl)
 //! and varices within a whorl from 1 (v = 1..=v_count). This is the reading under which the
@@ -61,6 +62,7 @@ mod aperture;
 mod body;
 mod bumps;
 mod canal;
+mod cavity;
 mod figures;
 mod params;
 pub mod spiral;
@@ -80,7 +82,8 @@ pub use bumps::{
 pub use canal::{
     AxialBend, CanalFrame, axial_row, axial_spine, axial_spine_rows, canal_frame, canal_line,
 };
-pub use figures::{figure_models, figure_models_with};
+pub use cavity::{body_tube_radius, cavity, cavity_nodes, hollow};
+pub use figures::{FIGURE_WALL, SECTION_PANEL, figure_models, figure_models_with};
 pub use params::{MurexParams, PARAM_NAMES};
 pub use spiral::HelicoSpiral;
 pub use varix::{VarixStage, b_line, spine, varix, varix_angle, varix_base, varix_base_staged};
@@ -171,9 +174,10 @@ pub fn murex(params: &MurexParams, seed: u64) -> Node {
     upright(murex_chapter_frame(params, seed), end_angle(params))
 }
 
-/// [`murex`] before [`upright`]: in the chapter frame.
+/// [`murex`] before [`upright`]: in the chapter frame. With `params.wall` set, B_body is
+/// [`hollow`]ed (B_body − B_cavity) before the aperture is cut.
 pub fn murex_chapter_frame(params: &MurexParams, seed: u64) -> Node {
-    let shell = body_with_aperture(params, body(params, seed));
+    let shell = body_with_aperture(params, hollow(params, body(params, seed)));
     match axial_spine_rows(params, seed) {
         Some(rows) if params.textures => {
             Node::blend(vec![shell, rows.texture_f(shell_textures().canal_spines)])

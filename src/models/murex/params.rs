@@ -153,6 +153,12 @@ pub struct MurexParams {
     /// Apply the four shell textures of §10.5 (eq 10.22–10.23; `blobtree::shell_textures`).
     /// `false` gives the constant stand-in colours per part (faster: no gradient traces).
     pub textures: bool,
+
+    /// The shell wall thickness in model units (issue 20): `Some(w)` hollows the body whorls
+    /// into a tube of wall w by subtracting the swept cavity of `super::cavity` (B_g's point
+    /// of eq 10.9 shrunk by w along the helico-spiral of eq 10.1–10.6); `None` (the default,
+    /// also `--param wall=none`) is the chapter's solid body.
+    pub wall: Option<f64>,
 }
 
 impl Default for MurexParams {
@@ -232,6 +238,7 @@ impl Default for MurexParams {
             inside_wall_size: [0.18, 0.9, 0.9],
 
             textures: true,
+            wall: None,
         }
     }
 }
@@ -249,6 +256,16 @@ fn parse<T: DeserializeOwned>(key: &str, value: &str) -> Result<T, String> {
             .and_then(|t| ron::from_str(&t).ok())
             .ok_or_else(|| format!("bad value for murex parameter '{key}': '{value}': {e}"))
     })
+}
+
+/// The value of `wall`: `none`/`unset` (the solid body), a number or RON's `Some(w)`.
+fn parse_wall(value: &str) -> Result<Option<f64>, String> {
+    match value.trim() {
+        "none" | "None" | "unset" => Ok(None),
+        v => parse::<f64>("wall", v)
+            .map(Some)
+            .or_else(|_| parse::<Option<f64>>("wall", v)),
+    }
 }
 
 macro_rules! param_fields {
@@ -325,6 +342,7 @@ param_fields!(
     inside_wall_reach,
     inside_wall_size,
     textures,
+    wall,
 );
 
 impl MurexParams {
@@ -356,7 +374,11 @@ impl MurexParams {
     /// the parameters unchanged.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
         let mut next = self.clone();
-        next.set_field(key.trim(), value)?;
+        if key.trim() == "wall" {
+            next.wall = parse_wall(value)?;
+        } else {
+            next.set_field(key.trim(), value)?;
+        }
         next.validate()
             .map_err(|e| format!("murex parameter '{}' = '{value}': {e}", key.trim()))?;
         *self = next;
@@ -582,6 +604,9 @@ impl MurexParams {
         frac("inside_wall_reach", self.inside_wall_reach)?;
         for (i, s) in self.inside_wall_size.iter().enumerate() {
             pos(&format!("inside_wall_size[{i}]"), *s)?;
+        }
+        if let Some(w) = self.wall {
+            pos("wall", w)?;
         }
         Ok(())
     }
