@@ -624,6 +624,7 @@ fn figures_writes_one_png_per_figure() {
     // The figures of issue 8 item 9 and their panel counts (the chapter's captions).
     let want = [
         ("10.1", 1),
+        ("10.2", 1),
         ("10.4", 3),
         ("10.5", 2),
         ("10.6", 2),
