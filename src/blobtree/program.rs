@@ -155,17 +155,20 @@ impl Program {
         }
         self.max_stack = max;
         // Spaces: every space a primitive uses, with its ancestors, in model (pre-)order.
-        let mut used = Vec::new();
+        // Kept sorted: a binary search per step, not a scan (many spaces in one program).
+        let mut used: Vec<u32> = Vec::new();
         for i in &self.instrs {
             if let Op::Prim { prim, .. } = i.op {
                 let mut s = model.prims[prim as usize].space;
-                while s != 0 && !used.contains(&s) {
-                    used.push(s);
+                while s != 0 {
+                    match used.binary_search(&s) {
+                        Ok(_) => break,
+                        Err(at) => used.insert(at, s),
+                    }
                     s = model.spaces[s as usize].parent;
                 }
             }
         }
-        used.sort_unstable();
         let slot_of = |s: u32, used: &[u32]| -> u16 {
             if s == 0 {
                 0
@@ -265,23 +268,19 @@ impl Program {
                     }
                 }
                 Op::Union => {
+                    // The best lower end among the other children: the largest of all, or the
+                    // second largest for the child holding the largest (O(a), not O(a²)).
+                    let others = TopTwo::of(kids.iter().map(|f| f.iv.lo));
                     for k in 0..a {
-                        let best = (0..a)
-                            .filter(|&j| j != k)
-                            .map(|j| kids[j].iv.lo)
-                            .fold(f32::NEG_INFINITY, f32::max);
-                        if kids[k].iv.hi < best {
+                        if kids[k].iv.hi < others.without(k) {
                             keep[k] = false;
                         }
                     }
                 }
                 Op::Intersection => {
+                    let others = TopTwo::of(kids.iter().map(|f| -f.iv.hi));
                     for k in 0..a {
-                        let best = (0..a)
-                            .filter(|&j| j != k)
-                            .map(|j| kids[j].iv.hi)
-                            .fold(f32::INFINITY, f32::min);
-                        if kids[k].iv.lo > best {
+                        if kids[k].iv.lo > -others.without(k) {
                             keep[k] = false;
                         }
                     }
@@ -294,12 +293,9 @@ impl Program {
                             Interval::new(1.0 - kids[j].iv.hi, 1.0 - kids[j].iv.lo)
                         }
                     };
+                    let others = TopTwo::of((0..a).map(|j| -term(j).hi));
                     for (k, kept) in keep.iter_mut().enumerate().take(a).skip(1) {
-                        let best = (0..a)
-                            .filter(|&j| j != k)
-                            .map(|j| term(j).hi)
-                            .fold(f32::INFINITY, f32::min);
-                        if term(k).lo > best {
+                        if term(k).lo > -others.without(k) {
                             *kept = false;
                         }
                     }
@@ -333,16 +329,10 @@ impl Program {
                         gs_list.push((m, Interval::new(lo, hi)));
                     }
                     let n = gs_list.len();
-                    let mut alive = vec![true; n];
-                    for k in 0..n {
-                        let best = (0..n)
-                            .filter(|&j| j != k)
-                            .map(|j| gs_list[j].1.lo)
-                            .fold(f32::NEG_INFINITY, f32::max);
-                        if gs_list[k].1.hi < best {
-                            alive[k] = false;
-                        }
-                    }
+                    let others = TopTwo::of(gs_list.iter().map(|g| g.1.lo));
+                    let alive: Vec<bool> = (0..n)
+                        .map(|k| !(gs_list[k].1.hi < others.without(k)))
+                        .collect();
                     keep.iter_mut().for_each(|k| *k = false);
                     for (k, (m, _)) in gs_list.iter().enumerate() {
                         if alive[k] {
@@ -465,6 +455,44 @@ impl Program {
         debug_assert_eq!(stack.len(), 1);
         out.finish(model);
         out
+    }
+}
+
+/// The largest and second largest of a list of values, to get the maximum over all but one
+/// entry in O(1): pruning a node with `a` children costs O(a), not O(a²).
+struct TopTwo {
+    first: f32,
+    at: usize,
+    second: f32,
+}
+
+impl TopTwo {
+    fn of(values: impl Iterator<Item = f32>) -> TopTwo {
+        let mut t = TopTwo {
+            first: f32::NEG_INFINITY,
+            at: usize::MAX,
+            second: f32::NEG_INFINITY,
+        };
+        for (k, v) in values.enumerate() {
+            // NaN is skipped, as `f32::max` skips it.
+            if v > t.first {
+                t.second = t.first;
+                t.first = v;
+                t.at = k;
+            } else if v > t.second {
+                t.second = v;
+            }
+        }
+        t
+    }
+
+    /// The maximum over every entry but `k` (−∞ if there is no other).
+    fn without(&self, k: usize) -> f32 {
+        if k == self.at {
+            self.second
+        } else {
+            self.first
+        }
     }
 }
 

@@ -663,58 +663,141 @@ impl SupportShape {
 }
 
 fn spiral_uv(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64, p: Vec3A) -> Vec2 {
+    use std::f64::consts::PI;
     let q = glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
     let cot = 1.0 / beta.to_radians().tan();
-    let c = |th: f64| {
-        let r = r0 * (ln_rho * th / 360.0).exp();
-        let t = th.to_radians();
-        glam::DVec3::new(r * t.cos(), r * cot, -r * t.sin())
+    // θ in degrees: C(θ) = r(θ)·A(θ), r = R₀·exp(b·θ), A = (cos κθ, cot β, −sin κθ), with
+    // b = ln ρ/360 and κ = π/180; B = dA/(κ dθ) = (−sin κθ, 0, −cos κθ).
+    let (b, kappa) = (ln_rho / 360.0, PI / 180.0);
+    let frame = |th: f64| {
+        let (s, c) = (th * kappa).sin_cos();
+        (r0 * (b * th).exp(), s, c)
     };
-    let d2 = |th: f64| (q - c(th)).length_squared();
-    // Candidates at the point's azimuth, one per turn; the nearest, then refined.
+    let d2_at =
+        |r: f64, s: f64, c: f64| (q - glam::DVec3::new(r * c, r * cot, -r * s)).length_squared();
+    // Candidates at the point's azimuth, one per turn (same angle, so one sine and cosine; the
+    // radius grows by ρ per turn), and the range ends; the nearest is refined below.
     let phi = (-q.z).atan2(q.x).to_degrees();
     let k0 = ((from - phi) / 360.0).ceil() as i64;
     let k1 = ((to - phi) / 360.0).floor() as i64;
     let mut best = (f64::INFINITY, from);
+    let (r_phi, s_phi, c_phi) = frame(phi + 360.0 * k0 as f64);
+    let rho = ln_rho.exp();
+    let mut r_k = r_phi;
     for k in k0..=k1.max(k0) {
-        let th = (phi + 360.0 * k as f64).clamp(from, to);
-        let d = d2(th);
+        let th = phi + 360.0 * k as f64;
+        let d = if (from..=to).contains(&th) {
+            d2_at(r_k, s_phi, c_phi)
+        } else {
+            let (r, s, c) = frame(th.clamp(from, to));
+            d2_at(r, s, c)
+        };
         if d < best.0 {
-            best = (d, th);
+            best = (d, th.clamp(from, to));
         }
+        r_k *= rho;
     }
     for th in [from, to] {
-        let d = d2(th);
+        let (r, s, c) = frame(th);
+        let d = d2_at(r, s, c);
         if d < best.0 {
             best = (d, th);
         }
     }
-    // Golden-section refinement over ±60° around the best candidate.
+    // The nearest point within ±60° of the best candidate: a zero of g = d(d²)/dθ with
+    // g' > 0, by Newton steps kept inside a bracket of the sign change (bisection when a step
+    // leaves it), else the nearer bracket end. A handful of exp and sin/cos per point.
     let (mut lo, mut hi) = ((best.1 - 60.0).max(from), (best.1 + 60.0).min(to));
+    // d², g and g' at θ.
+    let eval = |th: f64| {
+        let (r, s, c) = frame(th);
+        let a = glam::DVec3::new(c, cot, -s);
+        let bv = glam::DVec3::new(-s, 0.0, -c);
+        let cc = a * r;
+        let c1 = (a * b + bv * kappa) * r;
+        let c2 = (a * (b * b) + bv * (2.0 * b * kappa)
+            - glam::DVec3::new(c, 0.0, -s) * (kappa * kappa))
+            * r;
+        let w = q - cc;
+        (
+            w.length_squared(),
+            -2.0 * w.dot(c1),
+            2.0 * (c1.length_squared() - w.dot(c2)),
+        )
+    };
+    let (dlo, glo, _) = eval(lo);
+    let (dhi, ghi, _) = eval(hi);
+    let mut th = if dlo <= dhi { lo } else { hi };
+    let mut d_best = dlo.min(dhi);
+    if !(glo < 0.0 && ghi > 0.0) {
+        // No sign change of g across the bracket (a minimum at an end, or several inside):
+        // golden-section search, which needs no bracket of g.
+        th = golden_min(lo, hi, |x| eval(x).0);
+    } else {
+        let mut x = best.1.clamp(lo, hi);
+        for _ in 0..64 {
+            let (d, g, g1) = eval(x);
+            if d < d_best {
+                d_best = d;
+                th = x;
+            }
+            if g == 0.0 {
+                break;
+            }
+            if g < 0.0 {
+                lo = x;
+            } else {
+                hi = x;
+            }
+            let newton = x - g / g1;
+            let next = if g1 > 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            let done =
+                (next - x).abs() <= 1e-12 * (1.0 + x.abs()) || hi - lo <= 1e-12 * (1.0 + x.abs());
+            x = next;
+            if done {
+                let (d, _, _) = eval(x);
+                if d <= d_best {
+                    th = x;
+                }
+                break;
+            }
+        }
+    }
+    let w = q - {
+        let (r, s, c) = frame(th);
+        glam::DVec3::new(r * c, r * cot, -r * s)
+    };
+    let t = th.to_radians();
+    let radial = glam::DVec3::new(t.cos(), 0.0, -t.sin());
+    let a = w.y.atan2(w.dot(radial)) / std::f64::consts::TAU;
+    Vec2::new((th / 360.0) as f32, wrap(a as f32))
+}
+
+/// The minimum of a unimodal `f` on [lo, hi] by golden-section search (48 steps).
+fn golden_min(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-    let (mut f1, mut f2) = (d2(x1), d2(x2));
+    let (mut f1, mut f2) = (f(x1), f(x2));
     for _ in 0..48 {
         if f1 < f2 {
             hi = x2;
             x2 = x1;
             f2 = f1;
             x1 = hi - g * (hi - lo);
-            f1 = d2(x1);
+            f1 = f(x1);
         } else {
             lo = x1;
             x1 = x2;
             f1 = f2;
             x2 = lo + g * (hi - lo);
-            f2 = d2(x2);
+            f2 = f(x2);
         }
     }
-    let th = 0.5 * (lo + hi);
-    let w = q - c(th);
-    let t = th.to_radians();
-    let radial = glam::DVec3::new(t.cos(), 0.0, -t.sin());
-    let a = w.y.atan2(w.dot(radial)) / std::f64::consts::TAU;
-    Vec2::new((th / 360.0) as f32, wrap(a as f32))
+    0.5 * (lo + hi)
 }
 
 /// The unit angle in [0, 1) of `w` around unit direction `d` (frame of the module doc).

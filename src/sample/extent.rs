@@ -2,6 +2,8 @@
 //! interval bounds: per axis and direction, a depth-first search that visits the most extreme
 //! cells first and skips cells that cannot improve the extreme found so far.
 
+use std::rc::Rc;
+
 use glam::Vec3A;
 
 use crate::blobtree::{Aabb, ISO, Model, Program};
@@ -26,7 +28,8 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> O
     let far = |b: &Aabb| if max { b.max[axis] } else { b.min[axis] };
     let better = |a: f32, b: f32| if max { a > b } else { a < b };
     let mut best: Option<f32> = None;
-    let mut stack: Vec<(Aabb, Program)> = vec![(*support, model.program().clone())];
+    // Children share their parent's pruned program.
+    let mut stack: Vec<(Aabb, Rc<Program>)> = vec![(*support, Rc::new(model.program().clone()))];
     while let Some((cell, prog)) = stack.pop() {
         if let Some(b) = best {
             if !better(far(&cell), b) {
@@ -38,11 +41,13 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> O
         if iv.hi < ISO {
             continue;
         }
-        if (cell.max - cell.min).max_element() <= tol {
+        // A cell wholly inside reaches its far face (as its most extreme sub-cell would): no
+        // need to subdivide it.
+        if iv.lo > ISO || (cell.max - cell.min).max_element() <= tol {
             best = Some(far(&cell));
             continue;
         }
-        let child_prog = prog.prune_with(model, &bounds);
+        let child_prog = Rc::new(prog.prune_with(model, &bounds));
         let c = cell.center();
         let mut kids: Vec<Aabb> = (0..8)
             .map(|k| {
@@ -68,7 +73,7 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> O
             }
         });
         for k in kids {
-            stack.push((k, child_prog.clone()));
+            stack.push((k, Rc::clone(&child_prog)));
         }
     }
     best
