@@ -331,7 +331,11 @@ impl Program {
                     let n = gs_list.len();
                     let others = TopTwo::of(gs_list.iter().map(|g| g.1.lo));
                     let alive: Vec<bool> = (0..n)
-                        .map(|k| !(gs_list[k].1.hi < others.without(k)))
+                        .map(|k| {
+                            // Dead only if provably below another group (NaN keeps it).
+                            gs_list[k].1.hi.partial_cmp(&others.without(k))
+                                != Some(std::cmp::Ordering::Less)
+                        })
                         .collect();
                     keep.iter_mut().for_each(|k| *k = false);
                     for (k, (m, _)) in gs_list.iter().enumerate() {
