@@ -32,6 +32,10 @@ pub fn interface_nodes<D: Domain + ?Sized>(
         fraction: 0.0,
     };
     for (node, &p) in phi.iter().enumerate() {
+        // An infinite value never has a crossing (its fraction is NaN): skip the neighbours.
+        if !p.is_finite() {
+            continue;
+        }
         let inside = p < 0.0;
         let nbs = domain.neighbors(node);
         let mut crossings = [none; 3];

@@ -68,6 +68,7 @@ mod domain;
 mod extend;
 mod init;
 mod march;
+mod queue;
 
 pub use dense::{distance, distance_with, redistance_array};
 pub use domain::{DenseGrid, Domain};

@@ -1,11 +1,9 @@
 //! The fast marching method (MATH.md 6.2–6.4) and its options.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 use crate::domain::Domain;
 use crate::extend::Extension;
 use crate::init::init_interface_impl;
+use crate::queue::BucketQueue;
 
 /// The accuracy of the upwind finite differences.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -333,7 +331,7 @@ pub(crate) fn solve<D: Domain + ?Sized>(
 #[derive(Debug, Default, Clone)]
 pub struct Marcher {
     state: Vec<u8>,
-    heap: BinaryHeap<Reverse<u64>>,
+    heap: BucketQueue<u64>,
 }
 
 impl Marcher {
@@ -406,11 +404,10 @@ impl Marcher {
                 &mut self.state,
                 &mut heap,
             );
-            heap.clear();
             self.heap = heap;
             stats
         } else {
-            let mut heap = BinaryHeap::<Reverse<u128>>::new();
+            let mut heap = BucketQueue::<u128>::default();
             run_with_heap(
                 domain,
                 values,
@@ -434,7 +431,7 @@ fn run_with_heap<D: Domain + ?Sized, E: Extension, K: Key>(
     signed: bool,
     extension: &mut E,
     state: &mut Vec<u8>,
-    heap: &mut BinaryHeap<Reverse<K>>,
+    heap: &mut BucketQueue<K>,
 ) -> MarchStats {
     let len = domain.len();
     let h = options.spacing as f64;
@@ -447,7 +444,7 @@ fn run_with_heap<D: Domain + ?Sized, E: Extension, K: Key>(
         let neg = if signed && v < 0.0 { NEG } else { 0 };
         if k { neg | KNOWN | FROZEN } else { neg }
     }));
-    heap.clear();
+    heap.reset(max);
 
     // Seed: every non-known neighbour of a frozen node, computed once from
     // all frozen neighbours.
@@ -465,14 +462,14 @@ fn run_with_heap<D: Domain + ?Sized, E: Extension, K: Key>(
                 values[nb] = seen(t, state[nb] & NEG != 0);
                 state[nb] |= TRIAL;
                 if t <= max {
-                    heap.push(Reverse(K::pack(order_bits(t), nb)));
+                    heap.push(t, K::pack(order_bits(t), nb));
                     stats.pushes += 1;
                 }
             }
         }
     }
 
-    while let Some(Reverse(key)) = heap.pop() {
+    while let Some(key) = heap.pop() {
         let node = key.node();
         let st = state[node];
         if st & KNOWN != 0 {
@@ -506,7 +503,7 @@ fn run_with_heap<D: Domain + ?Sized, E: Extension, K: Key>(
             values[nb] = seen(t, nneg);
             state[nb] = s | TRIAL;
             if t <= max {
-                heap.push(Reverse(K::pack(order_bits(t), nb)));
+                heap.push(t, K::pack(order_bits(t), nb));
                 stats.pushes += 1;
             }
         }

@@ -43,6 +43,33 @@ impl Domain for LocalDomain {
         let li = self.table[node / LEAF_SIZE][2 * axis + positive as usize];
         (li != NONE).then(|| li as usize * LEAF_SIZE + (offset ^ (7 << shift)))
     }
+
+    #[inline]
+    fn neighbors(&self, node: usize) -> [Option<usize>; 6] {
+        let offset = node % LEAF_SIZE;
+        let row = &self.table[node / LEAF_SIZE];
+        let mut out = [None; 6];
+        for axis in 0..3 {
+            let shift = 6 - 3 * axis;
+            let c = (offset >> shift) & 7;
+            let step = 1usize << shift;
+            let across = |k: usize| {
+                let li = row[k];
+                (li != NONE).then(|| li as usize * LEAF_SIZE + (offset ^ (7 << shift)))
+            };
+            out[2 * axis] = if c > 0 {
+                Some(node - step)
+            } else {
+                across(2 * axis)
+            };
+            out[2 * axis + 1] = if c < 7 {
+                Some(node + step)
+            } else {
+                across(2 * axis + 1)
+            };
+        }
+        out
+    }
 }
 
 /// The per-voxel arrays of the whole grid, indexed `leaf * 512 + offset`.

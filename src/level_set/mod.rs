@@ -7,4 +7,4 @@ mod redistance;
 pub mod thickness;
 
 pub use crate::grid::LevelSet;
-pub use redistance::{NarrowBandOptions, narrow_band, narrow_band_blocks};
+pub use redistance::{NarrowBandOptions, narrow_band, narrow_band_blocks, narrow_band_of_grids};

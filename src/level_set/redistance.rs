@@ -7,7 +7,8 @@ use fast_marching::{InitMethod, Options, Order};
 use rayon::prelude::*;
 
 use super::LevelSet;
-use crate::grid::{Grid, LEAF_SIZE, Leaf, LeafMask, SparseDomain, TileLevel};
+use crate::grid::ops::{block_values, pack_leaf};
+use crate::grid::{Grid, LEAF_SIZE, Leaf, SparseDomain, TileLevel};
 use crate::sample::Sampled;
 
 /// Options of [`narrow_band`].
@@ -57,29 +58,87 @@ pub fn narrow_band_blocks(
     )
 }
 
+/// The narrow band of half width `band` voxels (of size `voxel_size`) of any sampled
+/// φ₀ = iso − f grid (negative inside), with colour and part extended from the attribute
+/// grids; [`narrow_band`] is this for the sampler's grids.
+///
+/// `phi` must hold φ₀ at every voxel within `band` voxels of the surface and at their axis
+/// neighbours (voxels never evaluated may hold ±∞ by side); its negative tiles are inside.
+/// `color` and `part` are read at `phi`'s leaves, whatever their own layout (a voxel in no
+/// leaf of theirs takes the tile's value or the background).
+pub fn narrow_band_of_grids(
+    phi: &Grid<f32>,
+    color: &Grid<[f32; 3]>,
+    part: &Grid<i32>,
+    voxel_size: f64,
+    band: f64,
+    opts: &NarrowBandOptions,
+) -> LevelSet {
+    narrow_band_grids(phi, color, part, voxel_size, band, opts, None)
+}
+
 fn narrow_band_of(
     s: Sampled,
     opts: &NarrowBandOptions,
     only: Option<&std::collections::HashSet<glam::IVec3>>,
 ) -> LevelSet {
-    let h = s.options.voxel_size;
-    let bg = (s.options.band * h) as f32;
     let Sampled {
-        phi, color, part, ..
+        phi,
+        color,
+        part,
+        options,
+        ..
     } = s;
+    narrow_band_grids(
+        &phi,
+        &color,
+        &part,
+        options.voxel_size,
+        options.band,
+        opts,
+        only,
+    )
+}
+
+fn narrow_band_grids(
+    phi: &Grid<f32>,
+    color: &Grid<[f32; 3]>,
+    part: &Grid<i32>,
+    h: f64,
+    band: f64,
+    opts: &NarrowBandOptions,
+    only: Option<&std::collections::HashSet<glam::IVec3>>,
+) -> LevelSet {
+    let bg = (band * h) as f32;
     let n = phi.linear_len();
     let mut values = vec![0.0f32; n];
     let mut col = vec![[0.0f32; 3]; n];
     let mut prt = vec![0i32; n];
+    // The sampler's attribute grids share φ₀'s leaf layout: copy leaf by leaf; others are
+    // read at φ₀'s leaf origins.
+    let same = |g_len: usize, origin_of: &(dyn Fn(usize) -> glam::IVec3 + Sync)| {
+        g_len == phi.leaf_count() && (0..g_len).all(|li| origin_of(li) == phi.leaf(li).origin())
+    };
+    let color_same = same(color.leaf_count(), &|li| color.leaf(li).origin());
+    let part_same = same(part.leaf_count(), &|li| part.leaf(li).origin());
     values
         .par_chunks_mut(LEAF_SIZE)
         .zip(col.par_chunks_mut(LEAF_SIZE))
         .zip(prt.par_chunks_mut(LEAF_SIZE))
         .enumerate()
         .for_each(|(li, ((v, c), p))| {
+            let origin = phi.leaf(li).origin();
             v.copy_from_slice(phi.leaf(li).values());
-            c.copy_from_slice(color.leaf(li).values());
-            p.copy_from_slice(part.leaf(li).values());
+            if color_same {
+                c.copy_from_slice(color.leaf(li).values());
+            } else {
+                c.copy_from_slice(&block_values(color, origin));
+            }
+            if part_same {
+                p.copy_from_slice(part.leaf(li).values());
+            } else {
+                p.copy_from_slice(&block_values(part, origin));
+            }
         });
     let fm = Options::new(h as f32)
         .with_order(opts.order)
@@ -88,7 +147,7 @@ fn narrow_band_of(
         .with_init(InitMethod::CrossingsAndSlopes);
     if opts.blocked {
         super::blocks::redistance_blocks(
-            &phi,
+            phi,
             super::blocks::Arrays {
                 phi: &mut values,
                 color: &mut col,
@@ -98,7 +157,7 @@ fn narrow_band_of(
             only,
         );
     } else {
-        let domain = SparseDomain::new(&phi);
+        let domain = SparseDomain::new(phi);
         fast_marching::redistance_with(&domain, &mut values, &fm, (&mut col[..], &mut prt[..]));
     }
     // Back into leaves: active where |φ| < band·h; others ±background.
@@ -109,24 +168,11 @@ fn narrow_band_of(
             if only.is_some_and(|b| !b.contains(&crate::grid::internal16_origin(origin))) {
                 return (None, false);
             }
-            let src = &values[li * LEAF_SIZE..(li + 1) * LEAF_SIZE];
-            let mut vals = [0.0f32; LEAF_SIZE];
-            let mut mask = LeafMask::default();
-            let mut all_inside = true;
-            for (k, &v) in src.iter().enumerate() {
-                if v.abs() < bg {
-                    vals[k] = v;
-                    mask.set_on(k);
-                    all_inside = false;
-                } else {
-                    vals[k] = if v < 0.0 { -bg } else { bg };
-                    all_inside &= v < 0.0;
+            match pack_leaf(&values[li * LEAF_SIZE..(li + 1) * LEAF_SIZE], bg) {
+                (Some(vals), mask, _) => {
+                    (Some(Box::new(Leaf::from_parts(origin, vals, mask))), false)
                 }
-            }
-            if mask.is_empty() {
-                (None, all_inside)
-            } else {
-                (Some(Box::new(Leaf::from_parts(origin, vals, mask))), false)
+                (None, _, inside) => (None, inside),
             }
         })
         .collect();
@@ -181,6 +227,72 @@ mod tests {
     use super::*;
     use crate::blobtree::Model;
     use crate::sample::{SampleOptions, sample};
+
+    /// A φ₀ grid made outside the sampler (φ₀ = |x|² − R², not a distance, in leaves around
+    /// the sphere; −∞ tiles inside are not needed) with attribute grids of another layout
+    /// (colour only a background, part one tile over everything): distances within the
+    /// accuracy bound of the exact |x| − R, the attributes carried unchanged.
+    #[test]
+    fn narrow_band_of_any_phi_grid() {
+        let (h, r) = (1.0 / 32.0, 0.6f64);
+        let mut phi = Grid::new(f32::INFINITY);
+        let n = ((r / h) as i32 / 8 + 2) * 8;
+        for x in (-n..n).step_by(8) {
+            for y in (-n..n).step_by(8) {
+                for z in (-n..n).step_by(8) {
+                    let o = glam::IVec3::new(x, y, z);
+                    let mut vals = [0.0f32; LEAF_SIZE];
+                    let mut near = false;
+                    for (k, v) in vals.iter_mut().enumerate() {
+                        let c = o + glam::IVec3::new(
+                            (k >> 6) as i32,
+                            ((k >> 3) & 7) as i32,
+                            (k & 7) as i32,
+                        );
+                        let p = c.as_dvec3() * h;
+                        *v = (p.length_squared() - r * r) as f32;
+                        near |= (p.length() - r).abs() < 5.0 * h;
+                    }
+                    if near {
+                        let mut mask = crate::grid::LeafMask::default();
+                        mask.set_all(true);
+                        phi.insert_leaf(Box::new(Leaf::from_parts(o, vals, mask)));
+                    }
+                }
+            }
+        }
+        let color = Grid::new([0.25f32, 0.5, 0.75]);
+        let mut part = Grid::new(0i32);
+        for tx in [-4096, 0] {
+            for ty in [-4096, 0] {
+                for tz in [-4096, 0] {
+                    part.set_tile(TileLevel::Tile4096, glam::IVec3::new(tx, ty, tz), 7, true);
+                }
+            }
+        }
+        let ls = narrow_band_of_grids(&phi, &color, &part, h, 3.0, &NarrowBandOptions::default());
+        let mut worst = 0.0f64;
+        let mut count = 0;
+        for leaf in ls.surface.leaves() {
+            for k in leaf.value_mask().iter_ones() {
+                let p = leaf.coord_of(k).as_dvec3() * h;
+                worst = worst.max((leaf.get(k) as f64 - (p.length() - r)).abs() / h);
+                count += 1;
+            }
+        }
+        assert!(count > 10_000, "{count} active voxels");
+        assert!(worst <= 0.2, "max error {worst} voxel");
+        for (c, p) in ls.color.leaves().zip(ls.part.leaves()) {
+            for k in c.value_mask().iter_ones() {
+                // Weighted means of equal values: equal up to rounding.
+                let got = c.get(k);
+                for (g, e) in got.iter().zip([0.25f32, 0.5, 0.75]) {
+                    assert!((g - e).abs() <= 1e-6, "colour {got:?}");
+                }
+                assert_eq!(p.get(k), 7);
+            }
+        }
+    }
 
     /// Blocked marching gives the global march's values (the halo covers every dependency);
     /// heap ties broken by different node numbers may change the last bit of a few voxels.

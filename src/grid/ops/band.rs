@@ -161,27 +161,7 @@ pub(super) fn pack(
 ) -> Packed {
     let leaves: Vec<(Option<[f32; LEAF_SIZE]>, LeafMask, bool)> = (0..blocks.origins.len())
         .into_par_iter()
-        .map(|li| {
-            let src = &phi[li * LEAF_SIZE..(li + 1) * LEAF_SIZE];
-            let mut vals = [0.0f32; LEAF_SIZE];
-            let mut mask = LeafMask::default();
-            let mut all_inside = true;
-            for (k, &v) in src.iter().enumerate() {
-                if v.abs() < bg {
-                    vals[k] = v;
-                    mask.set_on(k);
-                    all_inside = false;
-                } else {
-                    vals[k] = if v < 0.0 { -bg } else { bg };
-                    all_inside &= v < 0.0;
-                }
-            }
-            if mask.is_empty() {
-                (None, mask, all_inside)
-            } else {
-                (Some(vals), mask, false)
-            }
-        })
+        .map(|li| pack_leaf(&phi[li * LEAF_SIZE..(li + 1) * LEAF_SIZE], bg))
         .collect();
     let mut surface = Grid::new(bg);
     let mut color_out = Grid::new([0.0f32; 3]);
@@ -210,6 +190,37 @@ pub(super) fn pack(
         color: color_out,
         part: part_out,
     }
+}
+
+/// One 8³ block of marched distances as a narrow-band leaf of half width `bg`: the values
+/// (|φ| < `bg` kept and active, others ±`bg` by sign, inactive) and the active mask, or `None`
+/// when no voxel is active, with whether every voxel is then inside. The one rule both the
+/// sampler's narrow band (`level_set::narrow_band`) and the rebuild here pack by.
+pub(crate) fn pack_leaf(src: &[f32], bg: f32) -> (Option<[f32; LEAF_SIZE]>, LeafMask, bool) {
+    let mut vals = [0.0f32; LEAF_SIZE];
+    let mut mask = LeafMask::default();
+    let mut all_inside = true;
+    for (k, &v) in src.iter().enumerate() {
+        if v.abs() < bg {
+            vals[k] = v;
+            mask.set_on(k);
+            all_inside = false;
+        } else {
+            vals[k] = if v < 0.0 { -bg } else { bg };
+            all_inside &= v < 0.0;
+        }
+    }
+    if mask.is_empty() {
+        (None, mask, all_inside)
+    } else {
+        (Some(vals), mask, false)
+    }
+}
+
+/// Values and active mask of `grid` over the 8³ block at `origin` (see [`block`]), for the
+/// narrow band of a φ₀ grid whose attribute grids may have another leaf layout.
+pub(crate) fn block_values<T: GridValue>(grid: &Grid<T>, origin: IVec3) -> [T; LEAF_SIZE] {
+    block(grid, origin).0
 }
 
 /// Where the tiles of a result come from: the inputs' surface grids (on the common index

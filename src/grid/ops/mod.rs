@@ -34,6 +34,7 @@ use glam::{DVec3, IVec3};
 use super::{Grid, GridValue, LevelSet, Transform};
 
 mod band;
+pub(crate) use band::{block_values, pack_leaf};
 pub mod contact;
 pub mod csg;
 pub mod volume;

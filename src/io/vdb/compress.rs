@@ -226,6 +226,35 @@ pub(crate) fn read_block<'b, 'a: 'b>(
     Ok(&raw[..])
 }
 
+/// Moves `c` past a block of `n` raw bytes as [`read_block`] reads it, with the same checks
+/// of its size field, without decompressing it.
+pub(crate) fn skip_block(c: &mut Cursor<'_>, n: usize, flags: u32) -> Result<(), VdbError> {
+    if flags & (COMPRESS_BLOSC | COMPRESS_ZIP) == 0 {
+        return c.bytes(n, "a block of values").map(|_| ());
+    }
+    let what = if flags & COMPRESS_BLOSC != 0 {
+        "a blosc block"
+    } else {
+        "a zip block"
+    };
+    let at = c.pos();
+    let size = c.i64(what)?;
+    if size <= 0 {
+        let m = size.unsigned_abs();
+        if m != n as u64 {
+            return Err(c.malformed_at(
+                at,
+                format!("{what} of {m} raw bytes where {n} bytes are expected"),
+            ));
+        }
+        return c.bytes(n, what).map(|_| ());
+    }
+    if size as u64 > c.remaining() as u64 {
+        return Err(c.truncated_at(at, size as u64 + 8, what));
+    }
+    c.bytes(size as usize, what).map(|_| ())
+}
+
 /// Inflates a zlib stream into exactly `out.len()` bytes.
 fn zlib_decompress(src: &[u8], out: &mut [u8], d: &mut Decompress) -> Result<(), String> {
     d.reset(true);

@@ -12,7 +12,7 @@ use super::cursor::Cursor;
 use super::meta::{MetaValue, read_meta_map};
 use super::transform::VdbTransform;
 use super::value::VdbValue;
-use super::values::{read_mask, read_values};
+use super::values::{read_mask, read_values, skip_values};
 use super::write::MAGIC;
 use super::{
     COMPRESS_ACTIVE_MASK, COMPRESS_BLOSC, COMPRESS_ZIP, FILE_VERSION, GridClass, GridData,
@@ -317,15 +317,85 @@ fn read_tree<T: VdbValue>(
     }
     // Buffers come in OpenVDB's root order: sorted by origin, whatever the topology order.
     roots.sort_unstable_by_key(|r| r.origin.to_array());
-    let mut values = [T::ZERO; LEAF_SIZE];
-    for r in &roots {
-        for &origin in &r.leaves {
+    read_leaf_buffers(c, &mut grid, &roots, flags, half, scratch)?;
+    Ok(grid)
+}
+
+/// A leaf's value mask and values, decoded from its buffer.
+type DecodedLeaf<T> = (LeafMask, Box<[T; LEAF_SIZE]>);
+
+/// Leaf buffers decoded at once (about 2 MB of float values).
+const LEAF_CHUNK: usize = 1024;
+
+/// Reads every leaf buffer, in the order of `roots`: one serial pass finds where each starts
+/// (checking the structure as it goes), then the buffers are decompressed in parallel, chunk
+/// by chunk, and inserted in order. The grid and any error are those of reading the leaves
+/// one by one: the first failing leaf's error, decode errors before a later structural one.
+fn read_leaf_buffers<T: VdbValue>(
+    c: &mut Cursor<'_>,
+    grid: &mut Grid<T>,
+    roots: &[RootTopology],
+    flags: u32,
+    half: bool,
+    scratch: &mut Scratch,
+) -> Result<(), VdbError> {
+    use rayon::prelude::*;
+    let background = grid.background();
+    let origins: Vec<IVec3> = roots
+        .iter()
+        .flat_map(|r| r.leaves.iter().copied())
+        .collect();
+    if rayon::current_num_threads() == 1 || origins.len() < 64 {
+        let mut values = [T::ZERO; LEAF_SIZE];
+        for &origin in &origins {
             let mask: LeafMask = read_mask(c, "a leaf's value mask")?;
             read_values(c, &mut values, &mask, background, flags, half, scratch)?;
             grid.insert_leaf_values(origin, values, mask);
         }
+        return Ok(());
     }
-    Ok(grid)
+    let mut starts = Vec::with_capacity(origins.len());
+    let mut structural = None;
+    for _ in &origins {
+        let at = c.pos();
+        let scanned = read_mask::<8>(c, "a leaf's value mask")
+            .and_then(|mask| skip_values::<T, 8>(c, &mask, flags, half));
+        if let Err(e) = scanned {
+            structural = Some(e);
+            break;
+        }
+        starts.push(at);
+    }
+    let base = c.clone();
+    for (ch, chunk) in starts.chunks(LEAF_CHUNK).enumerate() {
+        let decoded: Vec<Result<DecodedLeaf<T>, VdbError>> = chunk
+            .par_iter()
+            .map_init(Scratch::default, |scratch, &at| {
+                let mut lc = base.clone();
+                lc.seek(at as u64, "a leaf buffer")?;
+                let mask: LeafMask = read_mask(&mut lc, "a leaf's value mask")?;
+                let mut values = Box::new([T::ZERO; LEAF_SIZE]);
+                read_values(
+                    &mut lc,
+                    &mut values[..],
+                    &mask,
+                    background,
+                    flags,
+                    half,
+                    scratch,
+                )?;
+                Ok((mask, values))
+            })
+            .collect();
+        for (k, d) in decoded.into_iter().enumerate() {
+            let (mask, values) = d?;
+            grid.insert_leaf_values(origins[ch * LEAF_CHUNK + k], *values, mask);
+        }
+    }
+    match structural {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
 }
 
 /// A root origin must be a multiple of 4096 (Whorl's tree, like OpenVDB's, is aligned) and

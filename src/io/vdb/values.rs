@@ -18,7 +18,7 @@
 
 use std::io::{self, Write};
 
-use super::compress::{Packer, Scratch, read_block, write_block};
+use super::compress::{Packer, Scratch, read_block, skip_block, write_block};
 use super::cursor::Cursor;
 use super::value::VdbValue;
 use super::{COMPRESS_ACTIVE_MASK, VdbError};
@@ -281,6 +281,53 @@ pub(crate) fn read_values<T: VdbValue, const N: usize>(
             Ok(None)
         }
     }
+}
+
+/// Moves `c` past the values of a node as [`read_values`] reads them, with the same checks
+/// of the node's structure (code, inactive values, selection mask, block size) but without
+/// decompressing: the reader finds where each leaf buffer starts with it, then decodes the
+/// buffers in parallel. Returns the same error `read_values` gives at a structural fault.
+pub(crate) fn skip_values<T: VdbValue, const N: usize>(
+    c: &mut Cursor<'_>,
+    value_mask: &Mask<N>,
+    flags: u32,
+    half: bool,
+) -> Result<(), VdbError> {
+    let half = half && T::IS_REAL;
+    let at = c.pos();
+    let code = c.u8("a node's compression code")?;
+    if code > NO_MASK_AND_ALL_VALS {
+        return Err(c.malformed_at(
+            at,
+            format!("node compression code {code} (0–6 are defined)"),
+        ));
+    }
+    if matches!(
+        code,
+        NO_MASK_AND_ONE_INACTIVE_VAL | MASK_AND_ONE_INACTIVE_VAL | MASK_AND_TWO_INACTIVE_VALS
+    ) {
+        c.bytes(T::BYTES, "an inactive value")?;
+        if code == MASK_AND_TWO_INACTIVE_VALS {
+            c.bytes(T::BYTES, "an inactive value")?;
+        }
+    }
+    if matches!(
+        code,
+        MASK_AND_NO_INACTIVE_VALS | MASK_AND_ONE_INACTIVE_VAL | MASK_AND_TWO_INACTIVE_VALS
+    ) {
+        read_mask::<N>(c, "a selection mask")?;
+    }
+    let masked = flags & COMPRESS_ACTIVE_MASK != 0 && code != NO_MASK_AND_ALL_VALS;
+    let count = if masked {
+        value_mask.count_ones()
+    } else {
+        Mask::<N>::BITS
+    };
+    let width = if half { T::HALF_BYTES } else { T::BYTES };
+    if half && count == 0 {
+        return Ok(());
+    }
+    skip_block(c, count * width, flags)
 }
 
 #[cfg(test)]
