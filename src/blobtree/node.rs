@@ -590,95 +590,145 @@ fn is_default<T: Default + PartialEq>(v: &T) -> bool {
     *v == T::default()
 }
 
-/// Builders: the Rust API for models. They panic only on programmer error in constants
-/// (a zero radius literal); scene files go through validation instead.
+/// Builders: the Rust API for models. Each `try_` builder checks its numbers and returns
+/// an [`Invalid`] naming the one refused; use them for numbers that come from users
+/// (parameters, options). The builders without `try_` call them and panic on an invalid
+/// number: for constants in code only (a zero radius literal is a programmer error).
 impl Node {
-    fn prim(skeleton: Skeleton, radius: f64) -> Node {
-        Node::Primitive {
+    fn try_prim(skeleton: Skeleton, radius: f64) -> Result<Node, Invalid> {
+        Ok(Node::Primitive {
             skeleton,
-            radius: Radius::try_from(radius).expect("radius"),
+            radius: checked(Radius::try_from(radius), "the radius")?,
             strength: Positive(1.0),
             falloff: Falloff::Wyvill,
             color: Color::GREY,
             part: 0,
-        }
+        })
     }
 
     /// A point primitive at `center` with visible radius `radius`.
-    pub fn point(center: [f64; 3], radius: f64) -> Node {
-        Node::prim(
+    pub fn try_point(center: [f64; 3], radius: f64) -> Result<Node, Invalid> {
+        Node::try_prim(
             Skeleton::Point {
-                center: vector(center),
+                center: try_vector(center, "the centre")?,
             },
             radius,
         )
+    }
+    /// [`Node::try_point`] for constants; panics on an invalid number.
+    pub fn point(center: [f64; 3], radius: f64) -> Node {
+        Node::try_point(center, radius).expect("a valid point")
     }
 
     /// A segment primitive from `a` to `b`.
-    pub fn segment(a: [f64; 3], b: [f64; 3], radius: f64) -> Node {
-        Node::prim(
+    pub fn try_segment(a: [f64; 3], b: [f64; 3], radius: f64) -> Result<Node, Invalid> {
+        Node::try_prim(
             Skeleton::Segment {
-                a: vector(a),
-                b: vector(b),
+                a: try_vector(a, "the segment start")?,
+                b: try_vector(b, "the segment end")?,
             },
             radius,
         )
     }
+    /// [`Node::try_segment`] for constants; panics on an invalid number.
+    pub fn segment(a: [f64; 3], b: [f64; 3], radius: f64) -> Node {
+        Node::try_segment(a, b, radius).expect("a valid segment")
+    }
 
     /// A tapered segment: visible radius `ra` at `a`, `rb` at `b`.
-    pub fn tapered_segment(a: [f64; 3], b: [f64; 3], ra: f64, rb: f64) -> Node {
-        Node::prim(
+    pub fn try_tapered_segment(
+        a: [f64; 3],
+        b: [f64; 3],
+        ra: f64,
+        rb: f64,
+    ) -> Result<Node, Invalid> {
+        Node::try_prim(
             Skeleton::TaperedSegment {
-                a: vector(a),
-                b: vector(b),
-                end_radius: Radius::try_from(rb).expect("radius"),
+                a: try_vector(a, "the segment start")?,
+                b: try_vector(b, "the segment end")?,
+                end_radius: checked(Radius::try_from(rb), "the end radius")?,
             },
             ra,
         )
     }
+    /// [`Node::try_tapered_segment`] for constants; panics on an invalid number.
+    pub fn tapered_segment(a: [f64; 3], b: [f64; 3], ra: f64, rb: f64) -> Node {
+        Node::try_tapered_segment(a, b, ra, rb).expect("a valid tapered segment")
+    }
 
     /// A solid-cone primitive.
-    pub fn cone(base: [f64; 3], apex: [f64; 3], base_radius: f64, radius: f64) -> Node {
-        Node::prim(
+    pub fn try_cone(
+        base: [f64; 3],
+        apex: [f64; 3],
+        base_radius: f64,
+        radius: f64,
+    ) -> Result<Node, Invalid> {
+        Node::try_prim(
             Skeleton::Cone {
-                base: vector(base),
-                apex: vector(apex),
-                base_radius: NonNegative::try_from(base_radius).expect("base radius"),
+                base: try_vector(base, "the cone base")?,
+                apex: try_vector(apex, "the cone apex")?,
+                base_radius: checked(NonNegative::try_from(base_radius), "the base radius")?,
             },
             radius,
         )
+    }
+    /// [`Node::try_cone`] for constants; panics on an invalid number.
+    pub fn cone(base: [f64; 3], apex: [f64; 3], base_radius: f64, radius: f64) -> Node {
+        Node::try_cone(base, apex, base_radius, radius).expect("a valid cone")
     }
 
     /// A circle primitive (torus).
-    pub fn circle(center: [f64; 3], normal: [f64; 3], ring_radius: f64, radius: f64) -> Node {
-        Node::prim(
+    pub fn try_circle(
+        center: [f64; 3],
+        normal: [f64; 3],
+        ring_radius: f64,
+        radius: f64,
+    ) -> Result<Node, Invalid> {
+        Node::try_prim(
             Skeleton::Circle {
-                center: vector(center),
-                normal: Direction::try_from(normal).expect("normal"),
-                ring_radius: Positive::try_from(ring_radius).expect("ring radius"),
+                center: try_vector(center, "the centre")?,
+                normal: checked(Direction::try_from(normal), "the normal")?,
+                ring_radius: checked(Positive::try_from(ring_radius), "the ring radius")?,
             },
             radius,
         )
+    }
+    /// [`Node::try_circle`] for constants; panics on an invalid number.
+    pub fn circle(center: [f64; 3], normal: [f64; 3], ring_radius: f64, radius: f64) -> Node {
+        Node::try_circle(center, normal, ring_radius, radius).expect("a valid circle")
     }
 
     /// A disc primitive.
-    pub fn disc(center: [f64; 3], normal: [f64; 3], disc_radius: f64, radius: f64) -> Node {
-        Node::prim(
+    pub fn try_disc(
+        center: [f64; 3],
+        normal: [f64; 3],
+        disc_radius: f64,
+        radius: f64,
+    ) -> Result<Node, Invalid> {
+        Node::try_prim(
             Skeleton::Disc {
-                center: vector(center),
-                normal: Direction::try_from(normal).expect("normal"),
-                disc_radius: Positive::try_from(disc_radius).expect("disc radius"),
+                center: try_vector(center, "the centre")?,
+                normal: checked(Direction::try_from(normal), "the normal")?,
+                disc_radius: checked(Positive::try_from(disc_radius), "the disc radius")?,
             },
             radius,
         )
     }
+    /// [`Node::try_disc`] for constants; panics on an invalid number.
+    pub fn disc(center: [f64; 3], normal: [f64; 3], disc_radius: f64, radius: f64) -> Node {
+        Node::try_disc(center, normal, disc_radius, radius).expect("a valid disc")
+    }
 
     /// Sets a primitive's colour (no effect on operators).
-    pub fn with_color(mut self, rgb: [f64; 3]) -> Node {
+    pub fn try_with_color(mut self, rgb: [f64; 3]) -> Result<Node, Invalid> {
         if let Node::Primitive { color, .. } = &mut self {
-            *color = Color::try_from(rgb).expect("colour");
+            *color = checked(Color::try_from(rgb), "the colour")?;
         }
-        self
+        Ok(self)
+    }
+    /// [`Node::try_with_color`] for constants; panics on an invalid colour.
+    pub fn with_color(self, rgb: [f64; 3]) -> Node {
+        self.try_with_color(rgb).expect("a valid colour")
     }
 
     /// Sets a primitive's part id.
@@ -690,11 +740,15 @@ impl Node {
     }
 
     /// Sets a primitive's strength.
-    pub fn with_strength(mut self, s: f64) -> Node {
+    pub fn try_with_strength(mut self, s: f64) -> Result<Node, Invalid> {
         if let Node::Primitive { strength, .. } = &mut self {
-            *strength = Positive::try_from(s).expect("strength");
+            *strength = checked(Positive::try_from(s), "the strength")?;
         }
-        self
+        Ok(self)
+    }
+    /// [`Node::try_with_strength`] for constants; panics on an invalid strength.
+    pub fn with_strength(self, s: f64) -> Node {
+        self.try_with_strength(s).expect("a valid strength")
     }
 
     /// Sets a primitive's fall-off.
@@ -722,67 +776,104 @@ impl Node {
         Node::Difference { children }
     }
     /// ⊕n of the children.
-    pub fn super_blend(n: f64, children: Vec<Node>) -> Node {
-        Node::SuperBlend {
-            n: Exponent::try_from(n).expect("exponent"),
+    pub fn try_super_blend(n: f64, children: Vec<Node>) -> Result<Node, Invalid> {
+        Ok(Node::SuperBlend {
+            n: checked(Exponent::try_from(n), "the blend exponent")?,
             children,
-        }
+        })
     }
-    /// Controlled blend; panics on invalid groups (use [`Controlled::new`] to handle them).
+    /// [`Node::try_super_blend`] for constants; panics on an invalid exponent.
+    pub fn super_blend(n: f64, children: Vec<Node>) -> Node {
+        Node::try_super_blend(n, children).expect("a valid exponent")
+    }
+    /// Controlled blend; invalid groups are an error.
+    pub fn try_controlled(groups: Vec<Vec<usize>>, children: Vec<Node>) -> Result<Node, Invalid> {
+        Ok(Node::Controlled(Controlled::new(groups, children)?))
+    }
+    /// Controlled blend; panics on invalid groups (use [`Node::try_controlled`] to handle them).
     pub fn controlled(groups: Vec<Vec<usize>>, children: Vec<Node>) -> Node {
-        Node::Controlled(Controlled::new(groups, children).expect("blend groups"))
+        Node::try_controlled(groups, children).expect("blend groups")
     }
     /// Translates the node.
-    pub fn translate(self, offset: [f64; 3]) -> Node {
-        Node::Translate {
-            offset: vector(offset),
+    pub fn try_translate(self, offset: [f64; 3]) -> Result<Node, Invalid> {
+        Ok(Node::Translate {
+            offset: try_vector(offset, "the offset")?,
             child: Box::new(self),
-        }
+        })
+    }
+    /// [`Node::try_translate`] for constants; panics on an invalid offset.
+    pub fn translate(self, offset: [f64; 3]) -> Node {
+        self.try_translate(offset).expect("a valid offset")
     }
     /// Scales the node about the origin.
-    pub fn scale(self, factors: [f64; 3]) -> Node {
-        Node::Scale {
-            factors: ScaleFactors::try_from(factors).expect("scale factors"),
+    pub fn try_scale(self, factors: [f64; 3]) -> Result<Node, Invalid> {
+        Ok(Node::Scale {
+            factors: checked(ScaleFactors::try_from(factors), "the scale factors")?,
             child: Box::new(self),
-        }
+        })
+    }
+    /// [`Node::try_scale`] for constants; panics on invalid factors.
+    pub fn scale(self, factors: [f64; 3]) -> Node {
+        self.try_scale(factors).expect("valid scale factors")
     }
     /// Rotates the node by `degrees` about `axis` (right-hand rule).
-    pub fn rotate(self, degrees: f64, axis: [f64; 3]) -> Node {
-        Node::Rotate {
-            degrees: Finite::try_from(degrees).expect("angle"),
-            axis: Direction::try_from(axis).expect("axis"),
+    pub fn try_rotate(self, degrees: f64, axis: [f64; 3]) -> Result<Node, Invalid> {
+        Ok(Node::Rotate {
+            degrees: checked(Finite::try_from(degrees), "the angle")?,
+            axis: checked(Direction::try_from(axis), "the axis")?,
             child: Box::new(self),
-        }
+        })
+    }
+    /// [`Node::try_rotate`] for constants; panics on an invalid angle or axis.
+    pub fn rotate(self, degrees: f64, axis: [f64; 3]) -> Node {
+        self.try_rotate(degrees, axis).expect("a valid rotation")
     }
     /// Applies an affine map (3 rows of 4).
-    pub fn transform(self, matrix: [[f64; 4]; 3]) -> Node {
-        Node::Transform {
-            matrix: Matrix::try_from(matrix).expect("matrix"),
+    pub fn try_transform(self, matrix: [[f64; 4]; 3]) -> Result<Node, Invalid> {
+        Ok(Node::Transform {
+            matrix: checked(Matrix::try_from(matrix), "the matrix")?,
             child: Box::new(self),
-        }
+        })
+    }
+    /// [`Node::try_transform`] for constants; panics on an invalid matrix.
+    pub fn transform(self, matrix: [[f64; 4]; 3]) -> Node {
+        self.try_transform(matrix).expect("a valid matrix")
     }
     /// Twists about y.
-    pub fn twist(self, degrees_per_unit: f64) -> Node {
-        Node::Twist {
-            degrees_per_unit: Finite::try_from(degrees_per_unit).expect("twist rate"),
+    pub fn try_twist(self, degrees_per_unit: f64) -> Result<Node, Invalid> {
+        Ok(Node::Twist {
+            degrees_per_unit: checked(Finite::try_from(degrees_per_unit), "the twist rate")?,
             child: Box::new(self),
-        }
+        })
+    }
+    /// [`Node::try_twist`] for constants; panics on an invalid rate.
+    pub fn twist(self, degrees_per_unit: f64) -> Node {
+        self.try_twist(degrees_per_unit)
+            .expect("a valid twist rate")
     }
     /// Tapers along +y with separate x and z amounts.
-    pub fn taper(self, x: f64, z: f64) -> Node {
-        Node::Taper {
-            x: NonNegative::try_from(x).expect("taper x"),
-            z: NonNegative::try_from(z).expect("taper z"),
+    pub fn try_taper(self, x: f64, z: f64) -> Result<Node, Invalid> {
+        Ok(Node::Taper {
+            x: checked(NonNegative::try_from(x), "the taper in x")?,
+            z: checked(NonNegative::try_from(z), "the taper in z")?,
             child: Box::new(self),
-        }
+        })
+    }
+    /// [`Node::try_taper`] for constants; panics on an invalid amount.
+    pub fn taper(self, x: f64, z: f64) -> Node {
+        self.try_taper(x, z).expect("a valid taper")
     }
     /// Bends by `degrees` about z over `distance` along +x.
-    pub fn bend(self, degrees: f64, distance: f64) -> Node {
-        Node::Bend {
-            degrees: BendAngle::try_from(degrees).expect("bend angle"),
-            distance: Positive::try_from(distance).expect("bend distance"),
+    pub fn try_bend(self, degrees: f64, distance: f64) -> Result<Node, Invalid> {
+        Ok(Node::Bend {
+            degrees: checked(BendAngle::try_from(degrees), "the bend angle")?,
+            distance: checked(Positive::try_from(distance), "the bend distance")?,
             child: Box::new(self),
-        }
+        })
+    }
+    /// [`Node::try_bend`] for constants; panics on an invalid angle or distance.
+    pub fn bend(self, degrees: f64, distance: f64) -> Node {
+        self.try_bend(degrees, distance).expect("a valid bend")
     }
 
     /// Field-interpolated texture over this node (see [`Node::TextureF`]).
@@ -807,14 +898,25 @@ impl Node {
     }
 
     /// Sets the (u, v) scale and offset of a texture node (no effect on other nodes).
-    pub fn with_uv(mut self, repeat_uv: [f64; 2], offset_uv: [f64; 2]) -> Node {
+    pub fn try_with_uv(
+        mut self,
+        repeat_uv: [f64; 2],
+        offset_uv: [f64; 2],
+    ) -> Result<Node, Invalid> {
         if let Node::TextureF { repeat, offset, .. } | Node::TextureG { repeat, offset, .. } =
             &mut self
         {
-            *repeat = Uv::try_from(repeat_uv).expect("finite repeat");
-            *offset = Uv::try_from(offset_uv).expect("finite offset");
+            *repeat =
+                Uv::try_from(repeat_uv).map_err(|e| Invalid(format!("the texture repeat: {e}")))?;
+            *offset =
+                Uv::try_from(offset_uv).map_err(|e| Invalid(format!("the texture offset: {e}")))?;
         }
-        self
+        Ok(self)
+    }
+    /// [`Node::try_with_uv`] for constants; panics on a non-finite number.
+    pub fn with_uv(self, repeat_uv: [f64; 2], offset_uv: [f64; 2]) -> Node {
+        self.try_with_uv(repeat_uv, offset_uv)
+            .expect("finite repeat and offset")
     }
 
     /// Reads every image texture of the tree that is not loaded yet, resolving relative
@@ -956,6 +1058,11 @@ impl Node {
     }
 }
 
-fn vector(v: [f64; 3]) -> Vector {
-    Vector::try_from(v).expect("finite coordinates")
+fn try_vector(v: [f64; 3], what: &str) -> Result<Vector, Invalid> {
+    checked(Vector::try_from(v), what)
+}
+
+/// `r` with the refused number's role named in front of the reason.
+fn checked<T>(r: Result<T, Invalid>, what: &str) -> Result<T, Invalid> {
+    r.map_err(|e| Invalid(format!("{what}: {}", e.0)))
 }

@@ -236,6 +236,7 @@ pub fn run(a: Args) -> Result<()> {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
+    check_overlaps(file, &dir, &batch.job)?;
     let exe = std::env::current_exe().context("cannot find the whorl executable")?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let threads = (cores / a.jobs).max(1);
@@ -272,6 +273,39 @@ pub fn run(a: Args) -> Result<()> {
         bail!("{failed} of {} jobs failed", batch.job.len());
     }
     Ok(())
+}
+
+/// Refuses a batch whose jobs write over the batch file, a scene they read, or one
+/// another's outputs and manifests, before any job starts.
+fn check_overlaps(file: &Path, dir: &Path, jobs: &[Job]) -> Result<()> {
+    let roles: Vec<[String; 2]> = jobs
+        .iter()
+        .map(|j| {
+            [
+                format!("job '{}': an output", j.name),
+                format!("job '{}': the manifest", j.name),
+            ]
+        })
+        .collect();
+    super::check_outputs(|o| {
+        o.input("the batch file", file);
+        for j in jobs {
+            let scene = dir.join(&j.model);
+            if j.model.ends_with(".ron") || scene.is_file() {
+                o.input(&format!("the scene of job '{}'", j.name), scene);
+            }
+        }
+        for (j, [out, man]) in jobs.iter().zip(&roles) {
+            let outputs: Vec<PathBuf> = j.outputs().into_iter().map(|p| dir.join(p)).collect();
+            for p in &outputs {
+                o.output(out, p, &[]);
+            }
+            if let Some(first) = outputs.first() {
+                o.output(man, manifest_path(first), &[]);
+            }
+        }
+    })
+    .with_context(|| format!("{}", file.display()))
 }
 
 /// Runs one job (or skips it on `--resume`).

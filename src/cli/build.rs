@@ -248,6 +248,14 @@ pub fn run(a: Args) -> Result<()> {
 }
 
 fn build(a: &Args) -> Result<()> {
+    super::check_outputs(|o| {
+        o.maybe_input("the model", super::model_file(&a.model))
+            .maybe_input("the parameter file", a.param_file.as_ref())
+            .maybe_output("-o", a.output.as_ref(), &[])
+            .maybe_output("--report", a.report.as_ref(), &[])
+            .maybe_output("--preview", a.preview.as_ref(), &[])
+            .maybe_output("--mesh", a.mesh.as_ref(), super::MESH_FORMATS);
+    })?;
     if let Some(pair) = crate::models::contact_pair(&a.model, a.seed) {
         if a.tile_blocks.is_some() {
             bail!(

@@ -45,6 +45,12 @@ pub struct Args {
 
 /// Runs `whorl contact`.
 pub fn run(a: Args) -> Result<()> {
+    super::check_outputs(|o| {
+        o.input("the first input", &a.a)
+            .input("the second input", &a.b)
+            .output("-o", &a.output, &[])
+            .maybe_output("--report", a.report.as_ref(), &[]);
+    })?;
     let (la, ta) = read_level_set(&a.a)?;
     let (lb, tb) = read_level_set(&a.b)?;
     let opts = ContactOptions {

@@ -54,6 +54,11 @@ pub struct Args {
 
 /// Runs `whorl csg`.
 pub fn run(a: Args) -> Result<()> {
+    super::check_outputs(|o| {
+        o.input("the first input", &a.a)
+            .input("the second input", &a.b)
+            .output("-o", &a.output, &[]);
+    })?;
     let (la, ta) = read_level_set(&a.a)?;
     let (lb, tb) = read_level_set(&a.b)?;
     let op = CsgOp::from(a.op);

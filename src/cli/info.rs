@@ -27,7 +27,86 @@ pub fn run(a: Args) -> Result<()> {
     } else {
         print!("{}", to_text(&a.file, &file));
     }
-    Ok(())
+    not_read_whole(&file).with_context(|| format!("{} was not read whole", a.file.display()))
+}
+
+/// The grid value types OpenVDB registers by default (its tree type names are
+/// `Tree_<type>_5_4_3`, with `_HalfFloat` for half-float storage).
+const OPENVDB_TREE_TYPES: &[&str] = &[
+    "bool",
+    "float",
+    "double",
+    "int32",
+    "int64",
+    "vec3i",
+    "vec3s",
+    "vec3d",
+    "string",
+    "mask",
+    "ValueMask",
+    "ptdataidx32",
+    "ptdataidx64",
+    "ptidx32",
+    "ptidx64",
+];
+
+/// Whether `type_name` is a grid type OpenVDB itself would read.
+fn is_openvdb_type(type_name: &str) -> bool {
+    let base = type_name.strip_suffix("_HalfFloat").unwrap_or(type_name);
+    base.strip_prefix("Tree_")
+        .and_then(|t| t.strip_suffix("_5_4_3"))
+        .is_some_and(|t| OPENVDB_TREE_TYPES.contains(&t))
+}
+
+/// An error when some grid was not loaded: one OpenVDB would reject (an unknown type name)
+/// or one of a value type Whorl does not read. The facts of the others are printed first.
+fn not_read_whole(file: &VdbFile) -> Result<()> {
+    if file.skipped.is_empty() {
+        return Ok(());
+    }
+    let list: Vec<String> = file
+        .skipped
+        .iter()
+        .map(|s| {
+            let why = if is_openvdb_type(&s.type_name) {
+                "a type Whorl does not load"
+            } else {
+                "no OpenVDB grid type"
+            };
+            format!(
+                "{} ({}: {why})",
+                escape(&s.unique_name),
+                escape(&s.type_name)
+            )
+        })
+        .collect();
+    anyhow::bail!("{} grid(s) not loaded: {}", list.len(), list.join(", "))
+}
+
+/// `s` with control characters (NUL, escapes, line breaks, the grid name separator 0x1e)
+/// and the replacement character of undecodable bytes written as escapes, so that a corrupt
+/// name or metadata string prints as one readable line.
+pub fn escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c.is_control() || c == char::REPLACEMENT_CHARACTER {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// A metadata value for the text form: strings escaped (see [`escape`]).
+fn meta_text(v: &MetaValue) -> String {
+    match v {
+        MetaValue::String(s) => escape(s),
+        MetaValue::Other { type_name, bytes } => {
+            format!("<{} bytes of {}>", bytes.len(), escape(type_name))
+        }
+        v => v.to_string(),
+    }
 }
 
 /// A metadata value as JSON.
@@ -130,11 +209,17 @@ fn to_text(path: &std::path::Path, file: &VdbFile) -> String {
         file.grids.len()
     );
     for (k, v) in &file.metadata {
-        let _ = writeln!(t, "  {k}: {v}");
+        let _ = writeln!(t, "  {}: {}", escape(k), meta_text(v));
     }
     for (g, s) in file.grids.iter().zip(&file.storage) {
         let f = facts(g, s);
-        let _ = writeln!(t, "\n{} ({}, {})", g.name, f.type_name, g.class);
+        let _ = writeln!(
+            t,
+            "\n{} ({}, {})",
+            escape(&g.name),
+            escape(&f.type_name),
+            g.class
+        );
         let vs = f.voxel_size;
         if vs[0] == vs[1] && vs[0] == vs[2] {
             let _ = writeln!(t, "  voxel size:    {}", vs[0]);
@@ -176,14 +261,15 @@ fn to_text(path: &std::path::Path, file: &VdbFile) -> String {
             if s.half { ", half float" } else { "" }
         );
         for (k, v) in &g.metadata {
-            let _ = writeln!(t, "  {k}: {v}");
+            let _ = writeln!(t, "  {}: {}", escape(k), meta_text(v));
         }
     }
     for s in &file.skipped {
         let _ = writeln!(
             t,
             "\n{} ({}): not loaded (unsupported type)",
-            s.unique_name, s.type_name
+            escape(&s.unique_name),
+            escape(&s.type_name)
         );
     }
     t

@@ -88,6 +88,11 @@ pub fn run(a: Args) -> Result<()> {
 }
 
 fn run_in_pool(a: &Args) -> Result<()> {
+    super::check_outputs(|o| {
+        o.input("the input", &a.input)
+            .output("-o", &a.output, super::MESH_FORMATS)
+            .maybe_output("--report", a.report.as_ref(), &[]);
+    })?;
     let t0 = Instant::now();
     let file = vdb::read(&a.input).with_context(|| format!("cannot read {}", a.input.display()))?;
     let (grid, surface) = super::float_grid(&file, &a.input, &a.grid)?;

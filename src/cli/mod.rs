@@ -108,6 +108,24 @@ pub fn load_model(model: &str) -> Result<ModelSource> {
     })
 }
 
+/// Checks the inputs and outputs a command names before it does any work (formats known
+/// from extensions, folders writable, no output overwriting an input or another output):
+/// see [`crate::io::outputs`].
+pub fn check_outputs(fill: impl FnOnce(&mut crate::io::outputs::Outputs)) -> Result<()> {
+    let mut o = crate::io::outputs::Outputs::new();
+    fill(&mut o);
+    Ok(o.check()?)
+}
+
+/// The extensions of the mesh formats.
+pub const MESH_FORMATS: &[&str] = &["ply", "obj", "glb"];
+
+/// The file MODEL names, when it is a scene file rather than a built-in name.
+pub fn model_file(model: &str) -> Option<&Path> {
+    let path = Path::new(model);
+    (model.ends_with(".ron") || path.is_file()).then_some(path)
+}
+
 /// Creates the parent folder of an output path if needed.
 pub fn ensure_parent(path: &Path) -> Result<()> {
     if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

@@ -90,6 +90,14 @@ fn options(a: &Args) -> RenderOptions {
 }
 
 fn run_in_pool(a: &Args) -> Result<()> {
+    super::check_outputs(|o| {
+        o.maybe_input(
+            "the input",
+            Path::new(&a.input).is_file().then_some(&a.input),
+        )
+        .output("-o", &a.output, &[])
+        .maybe_output("--exr", a.exr.as_ref(), &["exr"]);
+    })?;
     let opts = options(a);
     opts.validate()?;
     if a.turntable == Some(0) {

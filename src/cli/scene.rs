@@ -18,6 +18,10 @@ pub struct Args {
 
 /// Writes the scene.
 pub fn run(a: Args) -> Result<()> {
+    super::check_outputs(|o| {
+        o.maybe_input("the model", super::model_file(&a.model))
+            .output("-o", &a.output, &[]);
+    })?;
     let m = super::load_model(&a.model)?;
     let scene = Scene {
         name: m.name,

@@ -109,6 +109,17 @@ struct Timings {
 
 /// Runs the measurement.
 pub fn run(a: Args) -> Result<()> {
+    super::check_outputs(|o| {
+        o.maybe_input(
+            "the input",
+            Path::new(&a.input).is_file().then_some(&a.input),
+        )
+        .maybe_output("-o", a.output.as_ref(), &[])
+        .maybe_output("--report", a.report.as_ref(), &[])
+        .maybe_output("--histogram", a.histogram.as_ref(), &[])
+        .maybe_output("--mesh", a.mesh.as_ref(), super::MESH_FORMATS)
+        .maybe_output("--preview", a.preview.as_ref(), &[]);
+    })?;
     let pool = super::thread_pool(a.threads)?;
     pool.install(|| measure(&a))
 }

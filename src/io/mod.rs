@@ -1,17 +1,28 @@
 //! Output and input formats. Every writer goes through [`write_atomic`]: the file appears
 //! complete under its name or not at all.
 
+pub mod outputs;
 pub mod vdb;
 
 use std::io::{self, BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Writes a file through a temporary name in the same folder, then renames it into place.
 /// On any error the temporary file is removed and `path` is left as it was.
+///
+/// Only regular files and new names are replaced atomically. A path naming a character
+/// device or a FIFO (`-o /dev/null`, a named pipe) is written straight into, never replaced;
+/// a symbolic link to a regular file keeps being a link and its target is replaced; any
+/// other kind of file (a folder, a block device, a socket) is refused with an error.
 pub fn write_atomic<F>(path: &Path, write: F) -> io::Result<()>
 where
     F: FnOnce(&mut BufWriter<std::fs::File>) -> io::Result<()>,
 {
+    let target = match OutputKind::of(path)? {
+        OutputKind::Stream => return write_stream(path, write),
+        OutputKind::Regular(t) => t,
+    };
+    let path = target.as_path();
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -28,7 +39,13 @@ where
         std::process::id()
     ));
     let result = (|| {
-        let f = std::fs::File::create(&tmp)?;
+        // A leftover of this pid (or anything planted under the name) is removed first, and
+        // the temporary is created new: never written through someone else's link.
+        let _ = std::fs::remove_file(&tmp);
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
         let mut w = BufWriter::new(f);
         write(&mut w)?;
         w.flush()?;
@@ -39,6 +56,112 @@ where
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// The folder for the temporaries of a write of `path`: the folder of the file that will be
+/// replaced (a symbolic link's target), or the system's temporary folder when `path` names a
+/// device or a FIFO (never `/dev`).
+pub fn temporary_folder(path: &Path) -> PathBuf {
+    let base = match OutputKind::of(path) {
+        Ok(OutputKind::Stream) => return std::env::temp_dir(),
+        Ok(OutputKind::Regular(t)) => t,
+        Err(_) => path.to_path_buf(),
+    };
+    match base.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// What an output path names, as far as writing it goes.
+enum OutputKind {
+    /// A character device or a FIFO: written into as it is.
+    Stream,
+    /// A regular file or a new name: replaced atomically under this path (a symbolic link's
+    /// final target, so the link stays a link).
+    Regular(PathBuf),
+}
+
+impl OutputKind {
+    fn of(path: &Path) -> io::Result<OutputKind> {
+        use std::os::unix::fs::FileTypeExt;
+        let link = match std::fs::symlink_metadata(path) {
+            Ok(m) => m,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                return Ok(OutputKind::Regular(path.to_path_buf()));
+            }
+            Err(e) => return Err(e),
+        };
+        let meta = if link.file_type().is_symlink() {
+            match std::fs::metadata(path) {
+                Ok(m) => m,
+                // A dangling link: its target would be a new file, but writing through a
+                // dangling link is how files get planted elsewhere; refuse.
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                    return Err(io::Error::new(
+                        io::ErrorKind::InvalidInput,
+                        format!("{} is a symbolic link to nothing", path.display()),
+                    ));
+                }
+                Err(e) => return Err(e),
+            }
+        } else {
+            link.clone()
+        };
+        let t = meta.file_type();
+        if t.is_file() {
+            let target = if link.file_type().is_symlink() {
+                std::fs::canonicalize(path)?
+            } else {
+                path.to_path_buf()
+            };
+            return Ok(OutputKind::Regular(target));
+        }
+        if t.is_char_device() || t.is_fifo() {
+            return Ok(OutputKind::Stream);
+        }
+        let what = if t.is_dir() {
+            "a folder"
+        } else if t.is_block_device() {
+            "a block device"
+        } else if t.is_socket() {
+            "a socket"
+        } else {
+            "not a regular file"
+        };
+        Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("{} is {what}: refusing to write over it", path.display()),
+        ))
+    }
+}
+
+/// Writes into an existing character device or FIFO, without creating, truncating or
+/// renaming anything there (and without `fsync`, which such files do not support). Writers
+/// may seek (the `.vdb` writer does), which a pipe cannot: the bytes go to an unnamed
+/// temporary file in the system's temporary folder first, then are copied into `path`, so
+/// a failed write sends nothing.
+fn write_stream<F>(path: &Path, write: F) -> io::Result<()>
+where
+    F: FnOnce(&mut BufWriter<std::fs::File>) -> io::Result<()>,
+{
+    use std::io::{Seek, SeekFrom};
+    let tmp = std::env::temp_dir().join(format!(".whorl-stream{}", std::process::id()));
+    let _ = std::fs::remove_file(&tmp);
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create_new(true)
+        .open(&tmp)?;
+    // Unnamed from now on: the open handle keeps it until it is closed.
+    let _ = std::fs::remove_file(&tmp);
+    let mut w = BufWriter::new(f);
+    write(&mut w)?;
+    let mut f = w.into_inner().map_err(|e| e.into_error())?;
+    f.seek(SeekFrom::Start(0))?;
+    let mut out = std::fs::OpenOptions::new().write(true).open(path)?;
+    io::copy(&mut f, &mut out)?;
+    out.flush()
 }
 
 /// Removes the temporaries (`.NAME.tmp<pid>`, and a tiled build's `.NAME.tmp<pid>.<grid>`

@@ -478,10 +478,20 @@ fn refine(
     let ((mut ta, mut fa), (mut tb, mut fb)) = (a, b);
     let mut side = 0i8;
     for _ in 0..12 {
-        if tb - ta < 1e-4 {
+        // A NaN or reversed bracket ends the refinement too.
+        let width = tb - ta;
+        if width.is_nan() || width < 1e-4 {
             break;
         }
-        let t = ((ta * fb - tb * fa) / (fb - fa)).clamp(ta, tb);
+        // False position; the midpoint when it is not strictly inside the bracket (NaN or
+        // huge values, e.g. from a corrupt grid, make it NaN or ±inf; `clamp` would panic on
+        // a NaN bound).
+        let fp = (ta * fb - tb * fa) / (fb - fa);
+        let t = if fp > ta && fp < tb {
+            fp
+        } else {
+            0.5 * (ta + tb)
+        };
         st.steps += 1;
         let ft = f.value(o + d * t);
         if ft > 0.0 {

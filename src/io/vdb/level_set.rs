@@ -150,10 +150,7 @@ pub struct TiledWriter {
 impl TiledWriter {
     /// A writer of `path` (written with `opts`; with `fog`, a `density` grid too).
     pub fn new(path: &Path, fog: bool, opts: &WriteOptions) -> std::io::Result<TiledWriter> {
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
+        let dir = crate::io::temporary_folder(path);
         let name = path.file_name().ok_or_else(|| {
             std::io::Error::new(
                 std::io::ErrorKind::InvalidInput,

@@ -171,6 +171,14 @@ pub fn murex(params: &MurexParams, seed: u64) -> Node {
     upright(murex_chapter_frame(params, seed), end_angle(params))
 }
 
+/// [`murex`] for parameters that came from a user: checked first (see
+/// [`MurexParams::validate`], whose bounds keep every derived number within what the node
+/// builders accept), so a bad value is an error naming it, never a panic.
+pub fn try_build(params: &MurexParams, seed: u64) -> Result<Node, String> {
+    params.validate()?;
+    Ok(murex(params, seed))
+}
+
 /// [`murex`] before [`upright`]: in the chapter frame.
 pub fn murex_chapter_frame(params: &MurexParams, seed: u64) -> Node {
     let shell = body_with_aperture(params, body(params, seed));

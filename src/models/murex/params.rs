@@ -238,6 +238,14 @@ impl Default for MurexParams {
 
 /// Parses one RON value for `key`. A fixed-size array such as `bump_scale` is a tuple in
 /// RON, `(1.4, 1.0, 1.5)`; the list form `[1.4, 1.0, 1.5]` is accepted too.
+/// The smallest size (radius, length, scale) a parameter may take, in units of D.
+pub const MIN_SIZE: f64 = 1e-4;
+/// The largest size or offset a parameter may take, in units of D (and the largest angle,
+/// in degrees, of a spine).
+pub const MAX_SIZE: f64 = 1e3;
+/// The largest spiral growth ρ (D grows by ρ per turn: beyond this a few whorls overflow).
+pub const MAX_RHO: f64 = 10.0;
+
 fn parse<T: DeserializeOwned>(key: &str, value: &str) -> Result<T, String> {
     let v = value.trim();
     ron::from_str(v).or_else(|e| {
@@ -373,18 +381,26 @@ impl MurexParams {
 
     /// Checks the rules the types cannot hold; the first violation, in words.
     pub fn validate(&self) -> Result<(), String> {
+        // Sizes and positions are bounded on both sides so that every number derived from
+        // them (products, quotients such as taper = n/δ, the spiral's growth) stays within
+        // what the node constructors accept: a parameter is refused here, with its name,
+        // rather than by a node deep in the tree.
         let pos = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+            if v.is_finite() && (MIN_SIZE..=MAX_SIZE).contains(&v) {
                 Ok(())
             } else {
-                Err(format!("{name} must be a finite number > 0, got {v}"))
+                Err(format!(
+                    "{name} must be a number within [{MIN_SIZE:e}, {MAX_SIZE:e}], got {v}"
+                ))
             }
         };
         let fin = |name: &str, v: f64| {
-            if v.is_finite() && v.abs() <= 1e6 {
+            if v.is_finite() && v.abs() <= MAX_SIZE {
                 Ok(())
             } else {
-                Err(format!("{name} must be a finite number, got {v}"))
+                Err(format!(
+                    "{name} must be a finite number of magnitude at most {MAX_SIZE:e}, got {v}"
+                ))
             }
         };
         let frac = |name: &str, v: f64| {
@@ -394,14 +410,17 @@ impl MurexParams {
                 Err(format!("{name} must be within [0, 1], got {v}"))
             }
         };
-        if !(self.beta > 0.0 && self.beta < 90.0) {
+        if !(self.beta >= 1.0 && self.beta <= 89.0) {
             return Err(format!(
-                "beta must be within (0, 90) degrees, got {}",
+                "beta must be within [1, 89] degrees, got {}",
                 self.beta
             ));
         }
-        if !(self.rho > 1.0 && self.rho.is_finite()) {
-            return Err(format!("rho must be > 1, got {}", self.rho));
+        if !(self.rho > 1.0 && self.rho <= MAX_RHO) {
+            return Err(format!(
+                "rho must be within (1, {MAX_RHO}], got {}",
+                self.rho
+            ));
         }
         pos("r0", self.r0)?;
         if !(1..=64).contains(&self.w_count) {
@@ -441,20 +460,20 @@ impl MurexParams {
                 self.canal_tip_radius, self.canal_radius
             ));
         }
-        if self.canal_tilt.abs() > 180.0 {
+        if self.canal_tilt.is_nan() || self.canal_tilt.abs() > 180.0 {
             return Err(format!(
                 "canal_tilt must be within [-180, 180] degrees, got {}",
                 self.canal_tilt
             ));
         }
-        if self.canal_bend.abs() > 180.0 {
+        if self.canal_bend.is_nan() || self.canal_bend.abs() > 180.0 {
             return Err(format!(
                 "canal_bend must be within [-180, 180] degrees, got {}",
                 self.canal_bend
             ));
         }
         pos("spine_radius", self.spine_radius)?;
-        if self.spine_bend_degrees.abs() > 180.0 {
+        if self.spine_bend_degrees.is_nan() || self.spine_bend_degrees.abs() > 180.0 {
             return Err(format!(
                 "spine_bend_degrees must be within [-180, 180], got {}",
                 self.spine_bend_degrees
@@ -462,15 +481,15 @@ impl MurexParams {
         }
         pos("spine_bend_distance", self.spine_bend_distance)?;
         pos("spine_z_scale", self.spine_z_scale)?;
-        if !(self.spine_taper_x >= 0.0 && self.spine_taper_x.is_finite()) {
+        if !(self.spine_taper_x >= 0.0 && self.spine_taper_x <= MAX_SIZE) {
             return Err(format!(
-                "spine_taper_x must be >= 0, got {}",
+                "spine_taper_x must be within [0, {MAX_SIZE:e}], got {}",
                 self.spine_taper_x
             ));
         }
-        if !(self.spine_taper_z >= 0.0 && self.spine_taper_z.is_finite()) {
+        if !(self.spine_taper_z >= 0.0 && self.spine_taper_z <= MAX_SIZE) {
             return Err(format!(
-                "spine_taper_z must be >= 0, got {}",
+                "spine_taper_z must be within [0, {MAX_SIZE:e}], got {}",
                 self.spine_taper_z
             ));
         }
@@ -566,9 +585,9 @@ impl MurexParams {
         pos("aperture_canal_shrink", self.aperture_canal_shrink)?;
         pos("aperture_canal_length", self.aperture_canal_length)?;
         frac("aperture_cone_reach", self.aperture_cone_reach)?;
-        if !(self.aperture_cone_radius >= 0.0 && self.aperture_cone_radius.is_finite()) {
+        if !(self.aperture_cone_radius >= 0.0 && self.aperture_cone_radius <= MAX_SIZE) {
             return Err(format!(
-                "aperture_cone_radius must be >= 0, got {}",
+                "aperture_cone_radius must be within [0, {MAX_SIZE:e}], got {}",
                 self.aperture_cone_radius
             ));
         }

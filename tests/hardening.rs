@@ -1,0 +1,577 @@
+//! Hardening (issue 22): bad input never costs a device, a panic, a hang or all the memory.
+//! One test per class of problem. Anything that could blow up runs the `whorl` binary as a
+//! child under a watchdog: `timeout` kills it after a bound, and `ulimit -v` caps its
+//! address space, so a regression fails the test instead of the machine.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use whorl::io::vdb::{self, GridData, WriteOptions};
+
+/// Address-space cap of a watched child, KiB (4 GiB: far above any of these runs' needs,
+/// well below what the old multi-GB allocations asked for).
+const AS_LIMIT_KB: u64 = 4 << 20;
+
+/// How a watched child ended.
+struct Run {
+    out: Output,
+    args: String,
+}
+
+impl Run {
+    fn stderr(&self) -> String {
+        String::from_utf8_lossy(&self.out.stderr).into_owned()
+    }
+    fn stdout(&self) -> String {
+        String::from_utf8_lossy(&self.out.stdout).into_owned()
+    }
+    fn ok(&self) -> bool {
+        self.out.status.success()
+    }
+    /// Ended by itself: not killed by the watchdog or a signal, no panic, no abort.
+    fn assert_sane(&self) {
+        let code = self.out.status.code();
+        assert!(
+            code.is_some() && code != Some(124) && code != Some(101),
+            "whorl {} ended with {:?}: {}",
+            self.args,
+            self.out.status,
+            self.stderr()
+        );
+        assert!(
+            !self.stderr().contains("panicked") && !self.stderr().contains("memory allocation"),
+            "whorl {}: {}",
+            self.args,
+            self.stderr()
+        );
+    }
+    fn assert_ok(&self) {
+        self.assert_sane();
+        assert!(self.ok(), "whorl {} failed: {}", self.args, self.stderr());
+    }
+    fn assert_refused(&self, want: &str) {
+        self.assert_sane();
+        assert!(!self.ok(), "whorl {} should fail", self.args);
+        assert!(
+            self.stderr().contains(want),
+            "whorl {}: wanted '{want}' in: {}",
+            self.args,
+            self.stderr()
+        );
+    }
+}
+
+/// Runs whorl with `args` under a `seconds` watchdog and the address-space cap.
+fn watched(seconds: u32, args: &[&str]) -> Run {
+    let out = Command::new("timeout")
+        .arg("-s")
+        .arg("KILL")
+        .arg(seconds.to_string())
+        .arg("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {AS_LIMIT_KB}; exec \"$0\" \"$@\""))
+        .arg(env!("CARGO_BIN_EXE_whorl"))
+        .args(args)
+        .output()
+        .expect("run whorl under timeout");
+    // `timeout -s KILL` exits 137 when it had to kill.
+    let out = if out.status.code() == Some(137) {
+        Output {
+            status: std::os::unix::process::ExitStatusExt::from_raw(124 << 8),
+            ..out
+        }
+    } else {
+        out
+    };
+    Run {
+        out,
+        args: args.join(" "),
+    }
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A small sphere level set written by `whorl build`.
+fn sphere(dir: &Path) -> PathBuf {
+    let p = dir.join("sphere.vdb");
+    watched(60, &["build", "sphere", "--res", "24", "-o", s(&p)]).assert_ok();
+    p
+}
+
+// ---- 1: devices and FIFOs ------------------------------------------------------------
+
+#[test]
+fn fifo_outputs_are_written_into_and_links_stay_links() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("pipe.vdb");
+    let st = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(st.success());
+    // A reader drains the FIFO while whorl writes into it.
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read(&fifo).unwrap())
+    };
+    watched(60, &["build", "sphere", "--res", "16", "-o", s(&fifo)]).assert_ok();
+    let bytes = reader.join().unwrap();
+    use std::os::unix::fs::FileTypeExt;
+    let t = std::fs::symlink_metadata(&fifo).unwrap().file_type();
+    assert!(t.is_fifo(), "the FIFO is still a FIFO");
+    // What came through the pipe is the file a regular build writes.
+    let reg = dir.path().join("reg.vdb");
+    watched(60, &["build", "sphere", "--res", "16", "-o", s(&reg)]).assert_ok();
+    assert_eq!(bytes, std::fs::read(&reg).unwrap());
+    // Nothing but the two outputs in the folder: no temporary beside the FIFO.
+    assert_eq!(files_in(dir.path()), ["pipe.vdb", "reg.vdb"]);
+
+    // A symbolic link to a regular file: the target is replaced, the link stays a link.
+    let target = dir.path().join("target.vdb");
+    std::fs::write(&target, b"old").unwrap();
+    let link = dir.path().join("link.vdb");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    watched(60, &["build", "sphere", "--res", "16", "-o", s(&link)]).assert_ok();
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert_eq!(
+        std::fs::read(&target).unwrap(),
+        std::fs::read(&reg).unwrap()
+    );
+
+    // A folder named as the output is refused, untouched.
+    let sub = dir.path().join("sub.vdb");
+    std::fs::create_dir(&sub).unwrap();
+    watched(60, &["build", "sphere", "--res", "16", "-o", s(&sub)]).assert_refused("sub.vdb");
+    assert!(sub.is_dir());
+}
+
+#[test]
+fn every_writer_goes_through_write_atomic_into_a_fifo() {
+    // The mesh, picture, report and scene writers all write into a FIFO rather than replace it.
+    let dir = tempfile::tempdir().unwrap();
+    let vdb = sphere(dir.path());
+    let cases: Vec<(&str, Vec<String>)> = vec![
+        ("m.ply", vec!["mesh".into(), s(&vdb).into(), "-o".into()]),
+        (
+            "r.png",
+            vec![
+                "render".into(),
+                s(&vdb).into(),
+                "--size".into(),
+                "64x48".into(),
+                "-o".into(),
+            ],
+        ),
+        ("s.ron", vec!["scene".into(), "sphere".into(), "-o".into()]),
+        (
+            "r.json",
+            vec![
+                "mesh".into(),
+                s(&vdb).into(),
+                "-o".into(),
+                s(&dir.path().join("x.ply")).into(),
+                "--report".into(),
+            ],
+        ),
+    ];
+    for (name, mut args) in cases {
+        let fifo = dir.path().join(name);
+        assert!(
+            Command::new("mkfifo")
+                .arg(&fifo)
+                .status()
+                .unwrap()
+                .success()
+        );
+        let reader = {
+            let fifo = fifo.clone();
+            std::thread::spawn(move || std::fs::read(&fifo).unwrap())
+        };
+        args.push(s(&fifo).into());
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        watched(60, &a).assert_ok();
+        let bytes = reader.join().unwrap();
+        assert!(!bytes.is_empty(), "{name}: something came through");
+        use std::os::unix::fs::FileTypeExt;
+        assert!(
+            std::fs::symlink_metadata(&fifo)
+                .unwrap()
+                .file_type()
+                .is_fifo()
+        );
+    }
+    assert!(
+        !files_in(dir.path()).iter().any(|f| f.contains(".tmp")),
+        "{:?}",
+        files_in(dir.path())
+    );
+}
+
+// ---- 3: NaN and extreme values through every stage ----------------------------------------
+
+/// `src` with a deterministic share of its surface values replaced by `pick(i)` (i counts the
+/// values visited); the other grids unchanged.
+fn poisoned(src: &Path, dst: &Path, pick: impl Fn(u64) -> Option<f32> + Sync) {
+    let mut file = vdb::read(src).unwrap();
+    let counter = std::sync::atomic::AtomicU64::new(0);
+    for g in &mut file.grids {
+        if g.name != "surface" {
+            continue;
+        }
+        let GridData::Float(grid) = &g.data else {
+            continue;
+        };
+        let new = grid.map_values(|v: f32| {
+            // A hash of the value's bits (deterministic at any thread count).
+            let i = (v.to_bits() as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40;
+            counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            pick(i).unwrap_or(v)
+        });
+        g.data = GridData::Float(new);
+    }
+    vdb::write(dst, &file.grids, &WriteOptions::default()).unwrap();
+}
+
+/// Which values to replace, by their hash (see [`poisoned`]).
+type Poison = fn(u64) -> Option<f32>;
+
+#[test]
+fn nan_and_extreme_values_never_panic_a_stage() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let src = sphere(d);
+    let variants: [(&str, Poison); 4] = [
+        ("nan", |i| (i % 5 == 0).then_some(f32::NAN)),
+        ("huge", |i| match i % 7 {
+            0 => Some(3e38),
+            1 => Some(-3e38),
+            _ => None,
+        }),
+        ("inf", |i| match i % 11 {
+            0 => Some(f32::INFINITY),
+            1 => Some(f32::NEG_INFINITY),
+            _ => None,
+        }),
+        ("all", |i| match i % 4 {
+            0 => Some(f32::NAN),
+            1 => Some(3e38),
+            2 => Some(-3e38),
+            _ => None,
+        }),
+    ];
+    for (name, pick) in variants {
+        let f = d.join(format!("{name}.vdb"));
+        poisoned(&src, &f, pick);
+        let o = |ext: &str| d.join(format!("{name}.out.{ext}"));
+        let runs: Vec<Vec<String>> = vec![
+            vec!["info".into(), s(&f).into()],
+            vec![
+                "render".into(),
+                s(&f).into(),
+                "--size".into(),
+                "64x48".into(),
+                "-o".into(),
+                s(&o("png")).into(),
+            ],
+            vec![
+                "mesh".into(),
+                s(&f).into(),
+                "-o".into(),
+                s(&o("ply")).into(),
+            ],
+            vec![
+                "thickness".into(),
+                s(&f).into(),
+                "--report".into(),
+                s(&o("json")).into(),
+            ],
+            vec![
+                "csg".into(),
+                "union".into(),
+                s(&f).into(),
+                s(&src).into(),
+                "-o".into(),
+                s(&o("u.vdb")).into(),
+            ],
+            vec![
+                "csg".into(),
+                "difference".into(),
+                s(&src).into(),
+                s(&f).into(),
+                "-o".into(),
+                s(&o("d.vdb")).into(),
+            ],
+            vec![
+                "contact".into(),
+                s(&f).into(),
+                s(&src).into(),
+                "-o".into(),
+                s(&o("c.vdb")).into(),
+            ],
+        ];
+        for args in runs {
+            let a: Vec<&str> = args.iter().map(String::as_str).collect();
+            watched(120, &a).assert_sane();
+        }
+    }
+}
+
+// ---- 5: murex parameters at their extremes ------------------------------------------------
+
+#[test]
+fn every_murex_parameter_at_its_extremes_errs_or_builds() {
+    let extremes = ["0", "-1", "1e10", "-1e10", "NaN", "inf", "-inf", "1e-300"];
+    let mut panicked = Vec::new();
+    for name in whorl::models::murex::PARAM_NAMES {
+        let mut p = whorl::models::murex::MurexParams::default();
+        let current = ron::to_string(&field_value(&p, name)).unwrap();
+        for x in extremes {
+            // Scalars take the number; arrays get it in every slot (same shape).
+            let value = replace_numbers(&current, x);
+            match p.set(name, &value) {
+                Err(e) => assert!(!e.is_empty()),
+                Ok(()) => {
+                    // Accepted: building the tree must not panic either (compile checks it).
+                    let r = std::panic::catch_unwind(|| {
+                        whorl::models::murex::try_build(&p, 1)
+                            .map(|n| whorl::blobtree::Model::compile(&n).map(|_| ()))
+                    });
+                    if r.is_err() {
+                        panicked.push(format!("{name}={value}"));
+                    }
+                    p = whorl::models::murex::MurexParams::default();
+                }
+            }
+        }
+    }
+    assert!(panicked.is_empty(), "panicked: {panicked:?}");
+    // The one from the issue, through the command line.
+    let dir = tempfile::tempdir().unwrap();
+    let r = watched(
+        60,
+        &[
+            "build",
+            "murex",
+            "--res",
+            "16",
+            "--param",
+            "spine_radius=1e10",
+            "-o",
+            s(&dir.path().join("m.vdb")),
+        ],
+    );
+    r.assert_refused("spine_radius");
+    assert!(files_in(dir.path()).is_empty());
+}
+
+/// The RON value of parameter `name` of `p`.
+fn field_value(p: &whorl::models::murex::MurexParams, name: &str) -> ron::Value {
+    let text = p.to_ron_string();
+    let v: ron::Value = ron::from_str(&text).unwrap();
+    let ron::Value::Map(m) = v else {
+        panic!("params are a struct")
+    };
+    m.iter()
+        .find(|(k, _)| matches!(k, ron::Value::String(s) if s == name))
+        .map(|(_, v)| v.clone())
+        .unwrap_or_else(|| panic!("no field {name}"))
+}
+
+/// `text` with every number replaced by `x` (booleans kept; unsigned fields get `x` too,
+/// which the parser refuses for negatives and fractions: also an error, not a panic).
+fn replace_numbers(text: &str, x: &str) -> String {
+    let mut out = String::new();
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c.is_ascii_digit() || (c == '-' && chars.peek().is_some_and(|d| d.is_ascii_digit())) {
+            while chars
+                .peek()
+                .is_some_and(|d| d.is_ascii_alphanumeric() || *d == '.' || *d == '-' || *d == '+')
+            {
+                chars.next();
+            }
+            out.push_str(x);
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+// ---- 7 and 8: overlapping outputs, checks before the work ---------------------------------
+
+#[test]
+fn outputs_overwriting_inputs_or_each_other_are_refused_up_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let vdb = sphere(d);
+    let before = std::fs::read(&vdb).unwrap();
+    watched(60, &["render", s(&vdb), "-o", s(&vdb)]).assert_refused("would overwrite");
+    let alias = d.join("alias.vdb");
+    std::fs::hard_link(&vdb, &alias).unwrap();
+    watched(
+        60,
+        &[
+            "mesh",
+            s(&vdb),
+            "-o",
+            s(&d.join("m.ply")),
+            "--report",
+            s(&alias),
+        ],
+    )
+    .assert_refused("would overwrite");
+    watched(
+        60,
+        &[
+            "csg",
+            "union",
+            s(&vdb),
+            s(&vdb),
+            "-o",
+            s(&d.join("./sphere.vdb")),
+        ],
+    )
+    .assert_refused("would overwrite");
+    assert_eq!(std::fs::read(&vdb).unwrap(), before);
+
+    let h = d.join("h.ron");
+    watched(60, &["scene", "sphere", "-o", s(&h)]).assert_ok();
+    let scene = std::fs::read(&h).unwrap();
+    watched(60, &["build", s(&h), "--res", "16", "-o", s(&h)]).assert_refused("would overwrite");
+    watched(
+        60,
+        &[
+            "build",
+            "sphere",
+            "--res",
+            "16",
+            "-o",
+            s(&d.join("o.vdb")),
+            "--mesh",
+            s(&d.join("o.vdb")),
+        ],
+    )
+    .assert_refused("unknown format");
+    assert_eq!(std::fs::read(&h).unwrap(), scene);
+
+    // A batch: two jobs with one output, and a job writing over its own batch file.
+    let b = d.join("jobs.toml");
+    std::fs::write(
+        &b,
+        "[[job]]\nname = \"a\"\nmodel = \"sphere\"\nres = 16\noutput = \"same.vdb\"\n\n[[job]]\nname = \"b\"\nmodel = \"sphere\"\nres = 16\noutput = \"same.vdb\"\n",
+    )
+    .unwrap();
+    watched(60, &["batch", s(&b), "--quiet"]).assert_refused("is the same file as");
+    std::fs::write(
+        &b,
+        "[[job]]\nname = \"a\"\nmodel = \"sphere\"\nres = 16\nreport = \"jobs.toml\"\noutput = \"x.vdb\"\n",
+    )
+    .unwrap();
+    watched(60, &["batch", s(&b), "--quiet"]).assert_refused("would overwrite");
+    assert!(!d.join("same.vdb").exists() && !d.join("x.vdb").exists());
+}
+
+#[test]
+fn bad_output_paths_fail_before_the_work_and_leave_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = d.join("o.vdb");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["--report".into(), "/proc/whorl-no/r.json".into()],
+            "--report",
+        ),
+        (
+            vec!["--mesh".into(), s(&d.join("m.vdb")).into()],
+            "unknown format",
+        ),
+        (
+            vec!["--mesh".into(), s(&d.join("m")).into()],
+            "unknown format",
+        ),
+        (
+            vec!["--preview".into(), s(&d.join("o.vdb/p.png")).into()],
+            "not a folder",
+        ),
+    ];
+    // o.vdb/p.png needs o.vdb to be a file.
+    for (extra, want) in cases {
+        std::fs::write(d.join("o.vdb"), b"").unwrap();
+        std::fs::remove_file(d.join("o.vdb")).unwrap();
+        let mut args: Vec<String> = vec![
+            "build".into(),
+            "sphere".into(),
+            "--res".into(),
+            "16".into(),
+            "-o".into(),
+            s(&o).into(),
+        ];
+        if want == "not a folder" {
+            std::fs::write(&o, b"keep").unwrap();
+        }
+        args.extend(extra);
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let r = watched(60, &a);
+        r.assert_refused(want);
+        if want == "not a folder" {
+            assert_eq!(std::fs::read(&o).unwrap(), b"keep");
+            std::fs::remove_file(&o).unwrap();
+        }
+        assert!(files_in(d).is_empty(), "{:?} left {:?}", a, files_in(d));
+    }
+}
+
+// ---- 10: info escapes and fails on a file not read whole ----------------------------------
+
+#[test]
+fn info_escapes_control_bytes_and_fails_on_unknown_grid_types() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let src = sphere(d);
+    let mut file = vdb::read(&src).unwrap();
+    file.grids[0].metadata.push((
+        "note".into(),
+        vdb::MetaValue::String("a\0b\x1b[31m\nc".into()),
+    ));
+    let p = d.join("meta.vdb");
+    vdb::write(&p, &file.grids, &WriteOptions::default()).unwrap();
+    let r = watched(30, &["info", s(&p)]);
+    r.assert_ok();
+    let out = r.stdout();
+    assert!(!out.contains('\0') && !out.contains('\x1b'), "{out:?}");
+    assert!(out.contains("a\\u{0}b\\u{1b}[31m\\nc"), "{out}");
+
+    // A grid type name mangled in place (same length, so the file still parses): OpenVDB
+    // rejects the type; whorl info prints what it read, escaped, and exits non-zero.
+    let mut bytes = std::fs::read(&src).unwrap();
+    let at = find(&bytes, b"Tree_float_5_4_3").expect("a float tree type name");
+    bytes[at + 5] = 0x01;
+    let q = d.join("mangled.vdb");
+    std::fs::write(&q, &bytes).unwrap();
+    let r = watched(30, &["info", s(&q)]);
+    r.assert_refused("not loaded");
+    assert!(
+        r.stderr().contains("Tree_\\u{1}loat_5_4_3"),
+        "{}",
+        r.stderr()
+    );
+    assert!(!r.stdout().contains('\x01') && !r.stderr().contains('\x01'));
+}
+
+fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
+    hay.windows(needle.len()).position(|w| w == needle)
+}
