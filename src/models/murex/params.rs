@@ -418,7 +418,7 @@ impl MurexParams {
         }
         if !(self.rho > 1.0 && self.rho <= MAX_RHO) {
             return Err(format!(
-                "rho must be within (1, {MAX_RHO}], got {}",
+                "rho must be > 1 and at most {MAX_RHO}, got {}",
                 self.rho
             ));
         }
