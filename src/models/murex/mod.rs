@@ -174,6 +174,14 @@ pub fn murex(params: &MurexParams, seed: u64) -> Node {
     upright(murex_chapter_frame(params, seed), end_angle(params))
 }
 
+/// [`murex`] for parameters that came from a user: checked first (see
+/// [`MurexParams::validate`], whose bounds keep every derived number within what the node
+/// builders accept), so a bad value is an error naming it, never a panic.
+pub fn try_build(params: &MurexParams, seed: u64) -> Result<Node, String> {
+    params.validate()?;
+    Ok(murex(params, seed))
+}
+
 /// [`murex`] before [`upright`]: in the chapter frame. With `params.wall` set, B_body is
 /// [`hollow`]ed (B_body − B_cavity) before the aperture is cut.
 pub fn murex_chapter_frame(params: &MurexParams, seed: u64) -> Node {
