@@ -1,4 +1,4 @@
-//! Cost on small scenes that used to run away (issue 22 item 6): each scene is built by a child
+//! Cost on small scenes that used to run away: each scene is built by a child
 //! `whorl build` under a watchdog (a wall-clock timeout and an address-space limit, set in
 //! `sh -c` with `ulimit -v` and coreutils' `timeout`), so a regression fails the test instead
 //! of the machine. The assertions are on the `--report` counters, never on time: a scene's work

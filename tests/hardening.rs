@@ -1,4 +1,4 @@
-//! Hardening (issue 22): bad input never costs a device, a panic, a hang or all the memory.
+//! Hardening: bad input never costs a device, a panic, a hang or all the memory.
 //! One test per class of problem. Anything that could blow up runs the `whorl` binary as a
 //! child under a watchdog: `timeout` kills it after a bound, and `ulimit -v` caps its
 //! address space, so a regression fails the test instead of the machine.

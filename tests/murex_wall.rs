@@ -1,4 +1,4 @@
-//! The hollow murex (issue 20, `wall`), checked on the sampled level set, with expected values
+//! The hollow murex (`wall`), checked on the sampled level set, with expected values
 //! from the construction's own definition (the wall thickness asked for, the spiral of
 //! eq 10.1–10.3), never from Whorl's earlier output:
 //! * `wall` unset (or `wall=none`) is the tree of eq 10.23 exactly as the chapter's pieces

@@ -1,4 +1,4 @@
-//! Local thickness of hollow shapes whose wall is known exactly (issue 20), each made by the
+//! Local thickness of hollow shapes whose wall is known exactly, each made by the
 //! real pipeline (BlobTree → sampler → narrow band) as a difference of two primitives of the
 //! same skeleton, whose surfaces lie exactly at the visible radii (the field of a point,
 //! segment or circle primitive is a function of the distance to its skeleton):

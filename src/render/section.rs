@@ -1,4 +1,4 @@
-//! Cross-sections (issue 20): a level set cut by half-spaces, so that the renderer shows the
+//! Cross-sections: a level set cut by half-spaces, so that the renderer shows the
 //! cut face.
 //!
 //! A [`Plane`] keeps the side opposite its normal: the cut solid is {φ < 0} ∩ {n·(x − p) < 0},

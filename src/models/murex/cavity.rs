@@ -1,4 +1,4 @@
-//! The shell cavity (issue 20): with `wall = Some(w)` the body whorls are a tube of wall
+//! The shell cavity: with `wall = Some(w)` the body whorls are a tube of wall
 //! thickness w (model units) instead of a solid coil.
 //!
 //! **Construction.** The chapter builds the body by sweeping the generating surface B_g

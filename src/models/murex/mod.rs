@@ -30,7 +30,7 @@
 //! | 10.21 | [`body_with_aperture`] (with [`inside_wall`]) |
 //! | 10.22 | [`vb_whorl`] (with [`section_support`]), [`body`] |
 //! | 10.23 | [`murex`] |
-//! | issue 20: `wall` | [`cavity`], [`hollow`] (with [`body_tube_radius`]): B_g's point (eq 10.9, `g_point_radius`·D(θ) of eq 10.3) shrunk by the wall along the helico-spiral (eq 10.1–10.6), subtracted from B_body before eq 10.20 |
+//! | `wall` (hollow shell) | [`cavity`], [`hollow`] (with [`body_tube_radius`]): B_g's point (eq 10.9, `g_point_radius`·D(θ) of eq 10.3) shrunk by the wall along the helico-spiral (eq 10.1–10.6), subtracted from B_body before eq 10.20 |
 //!
 //! **Indexing.** Whorls count from 0 (w = 0 is the apex whorl, w_count − 1 the body whorl)
 //! and varices within a whorl from 1 (v = 1..=v_count). This is the reading under which the

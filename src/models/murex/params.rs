@@ -154,7 +154,7 @@ pub struct MurexParams {
     /// `false` gives the constant stand-in colours per part (faster: no gradient traces).
     pub textures: bool,
 
-    /// The shell wall thickness in model units (issue 20): `Some(w)` hollows the body whorls
+    /// The shell wall thickness in model units: `Some(w)` hollows the body whorls
     /// into a tube of wall w by subtracting the swept cavity of `super::cavity` (B_g's point
     /// of eq 10.9 shrunk by w along the helico-spiral of eq 10.1–10.6); `None` (the default,
     /// also `--param wall=none`) is the chapter's solid body.
