@@ -16,7 +16,8 @@
 //!   sampled surface;
 //! * `whorl build murex --param/--params/--seed` (the seed is the only source of
 //!   randomness: with jitter and bends off, two seeds give the same bytes) and its errors;
-//! * `whorl figures` writes one PNG per figure of the issue, one panel per stage.
+//! * `whorl figures` writes one PNG per figure of the issue, one panel per stage (and
+//!   10.12's four texture swatches).
 
 use glam::{DQuat, DVec3, Vec3A};
 use whorl::blobtree::{Model, Node, Skeleton};
@@ -632,6 +633,7 @@ fn figures_writes_one_png_per_figure() {
         ("10.9", 2),
         ("10.10", 3),
         ("10.11", 2),
+        ("10.12", 4),
         ("10.13b", 1),
     ];
     let dir = tempfile::tempdir().unwrap();
@@ -663,7 +665,9 @@ fn figures_writes_one_png_per_figure() {
             .read_info()
             .unwrap();
         let info = reader.info();
-        assert_eq!(info.width, 40 * panels, "figure {id}");
+        // 10.13b's single panel is twice the panel width (issue 21).
+        let scale = if id == "10.13b" { 2 } else { 1 };
+        assert_eq!(info.width, 40 * panels * scale, "figure {id}");
         assert!(info.height >= 30, "figure {id}: aspect 0.75 or more");
     }
     let (ok, err) = run(&["figures", "--out", &o, "--only", "10.99"]);

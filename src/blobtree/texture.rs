@@ -839,21 +839,26 @@ impl Mapped {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShellTextures {
     /// The main body whorl (gradient-interpolated on the whorl sections, with a
-    /// [`Support::HelicoSpiral`]): cream with brown spiral cords along the growth direction
-    /// (bands in the angle around the generating curve), mottled by noise.
+    /// [`Support::HelicoSpiral`]): pale cream with five subtle light-tan spiral bands along
+    /// the growth direction (bands in the angle around the generating curve), mottled by
+    /// noise.
     pub body: Texture,
     /// The spines of the varices (field-interpolated on their segments or cones): cream at
-    /// the base darkening to brown rings toward the tip (stripes along the spine).
+    /// the base darkening to dark brown rings toward the tip (stripes along the spine).
     pub varix_spines: Texture,
-    /// The axial canal spines (field-interpolated): pale, with thin brown rings.
+    /// The axial canal spines (field-interpolated): tan, with dark brown rings.
     pub canal_spines: Texture,
-    /// The bumps (field-interpolated on their points): cream with brown spots.
+    /// The bumps (field-interpolated on their points): cream with faint tan spots.
     pub bumps: Texture,
 }
 
-const CREAM: [f64; 3] = [0.80, 0.68, 0.52];
-const BROWN: [f64; 3] = [0.30, 0.14, 0.06];
-const PALE: [f64; 3] = [0.90, 0.84, 0.74];
+// The defaults aim at the real shell (issue 21): a pale cream body with a few subtle,
+// light-tan spiral bands, darker brown spines, faint spots on the bumps.
+const PALE_BODY: [f64; 3] = [0.84, 0.76, 0.64];
+const TAN: [f64; 3] = [0.58, 0.44, 0.30];
+const SPINE_BASE: [f64; 3] = [0.60, 0.45, 0.31];
+const BROWN: [f64; 3] = [0.30, 0.15, 0.07];
+const BUMP_CREAM: [f64; 3] = [0.82, 0.73, 0.60];
 
 /// The default shell textures (procedural; see [`ShellTextures`]).
 pub fn shell_textures() -> ShellTextures {
@@ -862,39 +867,39 @@ pub fn shell_textures() -> ShellTextures {
     ShellTextures {
         body: Texture::Product(
             Box::new(Texture::Bands {
-                count: p(14.0),
-                width: fin(0.35),
-                a: col(CREAM),
-                b: col(BROWN),
+                count: p(5.0),
+                width: fin(0.3),
+                a: col(PALE_BODY),
+                b: col(TAN),
             }),
             Box::new(Texture::Noise {
                 u: p(8.0),
                 v: p(4.0),
                 octaves: 3,
                 seed: 1012,
-                a: col([0.75, 0.75, 0.75]),
+                a: col([0.88, 0.88, 0.88]),
                 b: col([1.0, 1.0, 1.0]),
             }),
         ),
         varix_spines: Texture::Stripes {
             count: p(3.0),
             width: fin(0.4),
-            a: col(CREAM),
+            a: col(SPINE_BASE),
             b: col(BROWN),
         },
         canal_spines: Texture::Stripes {
-            count: p(5.0),
-            width: fin(0.2),
-            a: col(PALE),
+            count: p(4.0),
+            width: fin(0.3),
+            a: col(SPINE_BASE),
             b: col(BROWN),
         },
         bumps: Texture::Spots {
             u: p(6.0),
             v: p(3.0),
-            radius: p(0.3),
+            radius: p(0.25),
             seed: 10_124,
-            a: col(CREAM),
-            b: col(BROWN),
+            a: col(BUMP_CREAM),
+            b: col(TAN),
         },
     }
 }

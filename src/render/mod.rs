@@ -57,6 +57,7 @@
 pub mod camera;
 pub mod image;
 pub mod shade;
+pub mod text;
 pub mod trace;
 
 use std::path::PathBuf;
@@ -325,6 +326,23 @@ pub struct Frame {
 }
 
 impl Frame {
+    /// The frame holding every frame of `frames` (their boxes' union and all their points);
+    /// `None` for an empty list.
+    pub fn union(frames: &[Frame]) -> Option<Frame> {
+        let first = frames.first()?;
+        let mut f = first.clone();
+        for g in &frames[1..] {
+            f.inside = match (f.inside, g.inside) {
+                (Some(a), Some(b)) => Some((a.0.min(b.0), a.1.max(b.1))),
+                (a, b) => a.or(b),
+            };
+            f.min = f.min.min(g.min);
+            f.max = f.max.max(g.max);
+            f.points.extend_from_slice(&g.points);
+        }
+        Some(f)
+    }
+
     fn new(boxes: &[(IVec3, IVec3)], t: &Transform) -> Frame {
         let inside = union(boxes);
         let Some((lo, hi)) = inside else {
@@ -444,6 +462,17 @@ pub fn render(ls: &LevelSet, opts: &RenderOptions) -> Result<Image, RenderError>
 
 /// Renders any level set grid with optional attribute grids (see the module doc).
 pub fn render_grids(grids: &RenderGrids<'_>, opts: &RenderOptions) -> Result<Image, RenderError> {
+    render_grids_framed(grids, opts, None)
+}
+
+/// [`render_grids`] with the camera framing `framing` instead of the grid's own
+/// [`RenderGrids::frame`] (e.g. the union of several panels' frames, so that panels rendered
+/// one by one share one camera); tracing still uses the grid's own bounds.
+pub fn render_grids_framed(
+    grids: &RenderGrids<'_>,
+    opts: &RenderOptions,
+    framing: Option<&Frame>,
+) -> Result<Image, RenderError> {
     opts.validate()?;
     if !grids.transform.is_valid() {
         return Err(RenderError::BadOption(format!(
@@ -453,7 +482,7 @@ pub fn render_grids(grids: &RenderGrids<'_>, opts: &RenderOptions) -> Result<Ima
     }
     let frame = grids.frame();
     let inside = frame.inside;
-    let cam = frame.camera(opts);
+    let cam = framing.unwrap_or(&frame).camera(opts);
     let h = grids.transform.voxel_size;
     let bounds = inside.map(|(lo, hi)| (lo.as_dvec3() - 1.0, hi.as_dvec3() + 1.0));
     let diag = bounds.map_or(0.0, |(lo, hi)| (hi - lo).length());

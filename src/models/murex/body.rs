@@ -105,5 +105,28 @@ pub fn body(p: &MurexParams, seed: u64) -> Node {
             sections.push(vb_whorl(p, seed, w, v));
         }
     }
-    body_from_sections(sections)
+    Node::blend(vec![body_from_sections(sections), protoconch(p)])
+}
+
+/// The protoconch, the closed tip of the spire (issue 21: the helico-spiral's tube never
+/// reaches the axis, so without it the spire is open along the axis when seen from above):
+/// a ball on the axis at the height of the first instance, as wide as the first instance is
+/// far from the axis, and a rod down the axis to one whorl (θ_whorl) further, both blended
+/// with the first whorl. Not in the chapter (its photograph shows a closed tip); ours. Body
+/// colour (textured with the body texture when `params.textures`).
+pub fn protoconch(p: &MurexParams) -> Node {
+    let s = p.spiral();
+    let t0 = p.theta_g();
+    let t1 = t0 + p.v_count as f64 * p.theta_varix;
+    let (r0, h0, h1) = (s.radius(t0), s.height(t0), s.height(t1));
+    let mark = |n: Node| n.with_part(part::BODY).with_color(color::BODY);
+    let tip = Node::blend(vec![
+        mark(Node::point([0.0, h0, 0.0], r0)),
+        mark(Node::segment([0.0, h0, 0.0], [0.0, h1, 0.0], 0.6 * r0)),
+    ]);
+    if p.textures {
+        tip.texture_f(shell_textures().body)
+    } else {
+        tip
+    }
 }

@@ -79,7 +79,7 @@ pub fn bump_set(p: &MurexParams, w: usize, rng: &mut impl Rng, stage: BumpStage)
         .iter()
         .map(|&alpha| {
             let b = match stage {
-                BumpStage::Plain => Node::point([0.0; 3], p.bump_radius)
+                BumpStage::Plain => Node::point([0.0; 3], p.bump_radius * plain_scale(p))
                     .with_part(part::BUMP)
                     .with_color(color::BUMP),
                 BumpStage::Shaped => bump(p, p.bump_scale),
@@ -91,6 +91,13 @@ pub fn bump_set(p: &MurexParams, w: usize, rng: &mut impl Rng, stage: BumpStage)
         })
         .collect();
     Some(combine(p, stage, bumps))
+}
+
+/// The size of a plain (unscaled) bump relative to `bump_radius`: the mean of
+/// `bump_scale`, so that the plain bumps of Fig 10.8 (a) are as large as the scaled ones
+/// and their sum blend shows the over-blending the chapter describes.
+fn plain_scale(p: &MurexParams) -> f64 {
+    p.bump_scale.iter().sum::<f64>() / 3.0
 }
 
 fn combine(p: &MurexParams, stage: BumpStage, nodes: Vec<Node>) -> Node {

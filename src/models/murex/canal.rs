@@ -42,7 +42,7 @@ pub(crate) fn canal_line_as(
     let tapered = if a > 0.0 { line.taper(a, a) } else { line };
     let turned = tapered.rotate(-90.0, [0.0, 0.0, 1.0]);
     let bent = if p.canal_bend != 0.0 {
-        turned.bend(-p.canal_bend * length_factor, len)
+        turned.bend(-p.canal_bend, p.canal_length * p.canal_bend_length)
     } else {
         turned
     };
@@ -69,20 +69,27 @@ pub struct CanalFrame {
     pub radius: f64,
 }
 
-/// The canal centreline at arc length `s` ∈ [0, canal_length]. Its direction makes the angle
-/// φ(s) = tilt − κs with +y toward the axis (κ = bend/L): tangent (−sin φ, cos φ, 0), point
-/// start + ((cos t − cos φ)/κ, (sin t − sin φ)/κ, 0) with t = tilt (start + s(−sin t, cos t, 0)
-/// when κ = 0).
+/// The canal centreline at arc length `s` ∈ [0, canal_length]. Along the bend (s ≤ s_b =
+/// L·`canal_bend_length`) its direction makes the angle φ(s) = tilt − κs with +y toward the
+/// axis (κ = bend/s_b): tangent (−sin φ, cos φ, 0), point start + ((cos t − cos φ)/κ,
+/// (sin t − sin φ)/κ, 0) with t = tilt (start + s(−sin t, cos t, 0) when κ = 0); beyond s_b it
+/// runs straight on with φ(s_b).
 pub fn canal_frame(p: &MurexParams, s: f64) -> CanalFrame {
     let start = DVec3::new(p.canal_start[0], p.canal_start[1], 0.0);
-    let k = p.canal_bend.to_radians() / p.canal_length;
+    let sb = p.canal_length * p.canal_bend_length;
+    let k = p.canal_bend.to_radians() / sb;
     let t = p.canal_tilt.to_radians();
-    let phi = t - k * s;
-    let offset = if k.abs() < 1e-12 {
-        DVec3::new(-s * t.sin(), s * t.cos(), 0.0)
-    } else {
-        DVec3::new((t.cos() - phi.cos()) / k, (t.sin() - phi.sin()) / k, 0.0)
+    let arc = |s: f64| {
+        let phi = t - k * s;
+        if k.abs() < 1e-12 {
+            DVec3::new(-s * t.sin(), s * t.cos(), 0.0)
+        } else {
+            DVec3::new((t.cos() - phi.cos()) / k, (t.sin() - phi.sin()) / k, 0.0)
+        }
     };
+    // Along the bend an arc; beyond it straight on along the bend's last direction.
+    let phi = t - k * s.min(sb);
+    let offset = arc(s.min(sb)) + DVec3::new(-phi.sin(), phi.cos(), 0.0) * (s - sb).max(0.0);
     CanalFrame {
         center: start + offset,
         tangent: DVec3::new(-phi.sin(), phi.cos(), 0.0),

@@ -4,7 +4,9 @@
 use super::aperture::{
     aperture, aperture_generating_surface, aperture_whorl, body_with_opening, inside_wall,
 };
-use super::body::{body_from_sections, generating_surface, vb_whorl, whorl_section};
+use super::body::{
+    b_point, body_from_sections, generating_surface, section_angle, vb_whorl, whorl_section,
+};
 use super::bumps::{BumpStage, bump_section_staged};
 use super::canal::axial_row;
 use super::params::MurexParams;
@@ -23,12 +25,15 @@ pub fn figure_models() -> Vec<(String, Node)> {
 ///   their radius grows.
 /// * `fig-10.5-uncontrolled`, `fig-10.5-controlled`: four whorls, twelve point-only sections
 ///   alternately dark and light, all blended vs. controlled blending (eq 10.8).
-/// * `fig-10.6-generating-surface`, `fig-10.6-whorl`: B_g (eq 10.9) and the whorl it makes.
-/// * `fig-10.7-spines`, `-ridge`, `-final`: the three varix stages on the last section.
-/// * `fig-10.8-plain`, `-shaped`, `-final`: the three bump stages on the last section.
+/// * `fig-10.6-generating-surface`, `fig-10.6-whorl`: B_g (eq 10.9, one instance placed at
+///   the end of the body) and the whorl it makes.
+/// * `fig-10.7-spines`, `-ridge`, `-final`: the three varix stages on the last section
+///   (its generating surface the point alone, without the canal).
+/// * `fig-10.8-plain`, `-shaped`, `-final`: the three bump stages on the same section.
 /// * `fig-10.9-straight`, `fig-10.9-bent`: the axial rows on the last whorl.
-/// * `fig-10.10-generating-surface`, `-apwhorl`, `-aperture`: eq 10.17, 10.18, 10.19.
-/// * `fig-10.11-opening`, `fig-10.11-inside-wall`: the last section minus the aperture
+/// * `fig-10.10-generating-surface`, `-apwhorl`, `-aperture`: eq 10.17 (one instance at the
+///   end of the body), 10.18, 10.19.
+/// * `fig-10.11-opening`, `fig-10.11-inside-wall`: the last whorl minus the aperture
 ///   (eq 10.20), then with the inside wall (eq 10.21).
 /// * `murex`: the whole shell (eq 10.23).
 pub fn figure_models_with(p: &MurexParams, seed: u64) -> Vec<(String, Node)> {
@@ -74,19 +79,23 @@ pub fn figure_models_with(p: &MurexParams, seed: u64) -> Vec<(String, Node)> {
         up(body_from_sections(sections)),
     ));
 
-    // Figure 10.6: the generating surface (at the origin, unscaled) and its whorl.
+    // Figure 10.6: the generating surface (one instance, placed by P at the last section's
+    // end, so that it shares the whorl's frame) and its whorl.
     let g = generating_surface(p);
+    let spiral = p.spiral();
     out.push((
         "fig-10.6-generating-surface".into(),
-        g.clone().rotate(180.0, [1.0, 0.0, 0.0]),
+        up(spiral.place(g.clone(), section_angle(p, last_w, last_v, p.g_count))),
     ));
     let last_whorl: Vec<Node> = (1..=p.v_count)
         .map(|v| whorl_section(p, &g, last_w, v))
         .collect();
     out.push(("fig-10.6-whorl".into(), up(body_from_sections(last_whorl))));
 
-    // Figure 10.7: varix stages, blended with the last section.
-    let section = whorl_section(p, &g, last_w, last_v);
+    // Figures 10.7 and 10.8: varix and bump stages, blended with the last section, made of
+    // B_g's point alone (the canal has nothing to do with either step, and without it the
+    // frame holds the varix and the bumps large enough to read).
+    let section = whorl_section(p, &b_point(p), last_w, last_v);
     for (name, stage) in [
         ("spines", VarixStage::Spines),
         ("ridge", VarixStage::Ridge),
@@ -102,7 +111,7 @@ pub fn figure_models_with(p: &MurexParams, seed: u64) -> Vec<(String, Node)> {
         ));
     }
 
-    // Figure 10.8: bump stages, blended with the last section.
+    // Figure 10.8: bump stages.
     for (name, stage) in [
         ("plain", BumpStage::Plain),
         ("shaped", BumpStage::Shaped),
@@ -126,13 +135,17 @@ pub fn figure_models_with(p: &MurexParams, seed: u64) -> Vec<(String, Node)> {
     // Figure 10.10: the aperture's generating surface, its whorl, the aperture.
     out.push((
         "fig-10.10-generating-surface".into(),
-        aperture_generating_surface(p).rotate(180.0, [1.0, 0.0, 0.0]),
+        up(spiral.place(aperture_generating_surface(p), end_angle(p))),
     ));
     out.push(("fig-10.10-apwhorl".into(), up(aperture_whorl(p))));
     out.push(("fig-10.10-aperture".into(), up(aperture(p))));
 
-    // Figure 10.11: the opening in the last section alone, then with the inside wall.
-    let opened = body_with_opening(p, vb_whorl(p, seed, last_w, last_v));
+    // Figure 10.11: the opening cut in the last whorl (its three sections, so the opening
+    // shows as the last third of it), then with the inside wall.
+    let last_sections: Vec<Node> = (1..=p.v_count)
+        .map(|v| vb_whorl(p, seed, last_w, v))
+        .collect();
+    let opened = body_with_opening(p, body_from_sections(last_sections));
     out.push(("fig-10.11-opening".into(), up(opened.clone())));
     let walled = match inside_wall(p) {
         Some(w) => Node::union(vec![opened, w]),

@@ -58,9 +58,12 @@ pub struct MurexParams {
     pub canal_tip_radius: f64,
     /// Tilt of the canal line's start from +y toward the shell axis (degrees).
     pub canal_tilt: f64,
-    /// Bend of the canal line back toward +y, away from the axis (degrees over its whole
-    /// length); = `canal_tilt` makes its tip parallel to the axis.
+    /// Bend of the canal line back toward +y, away from the axis (degrees over its first
+    /// `canal_bend_length`); = `canal_tilt` makes it run parallel to the axis after the bend.
     pub canal_bend: f64,
+    /// The fraction of `canal_length` over which the canal line bends; beyond it the line
+    /// runs straight (1: bent over its whole length).
+    pub canal_bend_length: f64,
 
     /// Visible radius of the unit line B_line of a varix spine (eq 10.10), before
     /// scale(1, δ, 3): the spine's base is this wide (3× along the spiral).
@@ -167,14 +170,15 @@ impl Default for MurexParams {
             g_count: 5,
 
             g_point_radius: 1.0,
-            canal_start: [-0.2, 0.6],
-            canal_length: 6.0,
-            canal_radius: 0.6,
-            canal_tip_radius: 0.2,
-            canal_tilt: 45.0,
-            canal_bend: 30.0,
+            canal_start: [-0.45, 0.55],
+            canal_length: 9.5,
+            canal_radius: 0.7,
+            canal_tip_radius: 0.25,
+            canal_tilt: 70.0,
+            canal_bend: 70.0,
+            canal_bend_length: 0.47,
 
-            spine_radius: 0.22,
+            spine_radius: 0.3,
             spine_bend_degrees: 30.0,
             spine_bend_distance: 4.0,
             spine_z_scale: 3.0,
@@ -191,16 +195,16 @@ impl Default for MurexParams {
                 vec![-80.0, -50.0, -20.0, 10.0, 40.0, 70.0, 100.0],
             ],
             spine_sizes: vec![
-                vec![0.9, 0.7],
-                vec![1.2, 0.9, 0.8],
-                vec![1.5, 1.1, 0.9],
-                vec![1.8, 1.3, 1.1, 0.9],
-                vec![2.1, 1.5, 1.3, 1.0],
-                vec![2.5, 1.8, 1.5, 1.2, 1.0],
+                vec![1.2, 0.9],
+                vec![1.6, 1.2, 1.0],
+                vec![2.0, 1.5, 1.2],
+                vec![2.3, 1.7, 1.4, 1.1],
+                vec![2.6, 1.9, 1.6, 1.2],
+                vec![2.9, 2.1, 1.7, 1.4, 1.1],
                 vec![3.2, 2.4, 2.0, 1.8, 1.6, 1.4, 1.2],
             ],
-            ridge_ring_radius: 1.05,
-            ridge_radius: 0.35,
+            ridge_ring_radius: 1.2,
+            ridge_radius: 0.3,
             blend_n: 3.0,
 
             bump_radius: 0.2,
@@ -211,8 +215,8 @@ impl Default for MurexParams {
             bump_sets: 5,
 
             axial_counts: vec![6, 5, 6],
-            axial_span: [0.3, 0.9],
-            axial_sizes: [2.2, 1.0],
+            axial_span: [0.42, 0.88],
+            axial_sizes: [1.4, 0.6],
             axial_radius: 0.2,
             axial_z_scale: 2.0,
             axial_tilt: 25.0,
@@ -224,8 +228,8 @@ impl Default for MurexParams {
             aperture_canal_shrink: 0.45,
             aperture_canal_length: 0.9,
             aperture_cone_reach: 0.9,
-            aperture_cone_radius: 0.5,
-            aperture_cone_round: 0.15,
+            aperture_cone_radius: 0.8,
+            aperture_cone_round: 0.2,
 
             inside_wall_count: 4,
             inside_wall_reach: 0.45,
@@ -288,6 +292,7 @@ param_fields!(
     canal_tip_radius,
     canal_tilt,
     canal_bend,
+    canal_bend_length,
     spine_radius,
     spine_bend_degrees,
     spine_bend_distance,
@@ -451,6 +456,12 @@ impl MurexParams {
             return Err(format!(
                 "canal_bend must be within [-180, 180] degrees, got {}",
                 self.canal_bend
+            ));
+        }
+        if !(0.05..=1.0).contains(&self.canal_bend_length) {
+            return Err(format!(
+                "canal_bend_length must be within [0.05, 1], got {}",
+                self.canal_bend_length
             ));
         }
         pos("spine_radius", self.spine_radius)?;
