@@ -159,7 +159,7 @@ pub const FIGURES: &[Figure] = &[
         panels: &["fig-10.9-straight", "fig-10.9-bent"],
         labels: &["straight", "bent"],
         aspect: 1.0,
-        view: (30.0, 10.0),
+        view: (8.0, 5.0),
         scale: 1,
     },
     Figure {
@@ -181,7 +181,7 @@ pub const FIGURES: &[Figure] = &[
         panels: &["fig-10.11-opening", "fig-10.11-inside-wall"],
         labels: &["opening", "+ inside wall"],
         aspect: 1.0,
-        view: (0.0, 10.0),
+        view: (25.0, 5.0),
         scale: 1,
     },
     Figure {

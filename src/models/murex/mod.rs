@@ -30,6 +30,7 @@
 //! | 10.21 | [`body_with_aperture`] (with [`inside_wall`]) |
 //! | 10.22 | [`vb_whorl`] (with [`section_support`]), [`body`] |
 //! | 10.23 | [`murex`] |
+//! | (ours) | [`protoconch`]: the closed tip of the spire, blended in [`body`] |
 //!
 //! **Indexing.** Whorls count from 0 (w = 0 is the apex whorl, w_count − 1 the body whorl)
 //! and varices within a whorl from 1 (v = 1..=v_count). This is the reading under which the
@@ -71,8 +72,8 @@ pub use aperture::{
     body_with_aperture, body_with_opening, inside_wall,
 };
 pub use body::{
-    b_point, body, body_from_sections, generating_surface, section_angle, section_index,
-    section_support, vb_whorl, whorl_section,
+    b_point, body, body_from_sections, generating_surface, protoconch, section_angle,
+    section_index, section_support, vb_whorl, whorl_section,
 };
 pub use bumps::{
     BumpStage, bump, bump_section, bump_section_staged, bump_set, jittered_bump_scale,

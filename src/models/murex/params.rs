@@ -12,6 +12,24 @@
 //! Lengths are in section-frame units (one unit = D(θ) of the instance, see
 //! [`super::spiral`]); angles in degrees.
 //!
+//! # Estimates changed for issue 21 (the chapter's figures, faithful)
+//!
+//! | parameter | was | now | why |
+//! |---|---|---|---|
+//! | `canal_start` | (−0.2, 0.6) | (−0.45, 0.55) | starts deeper toward the axis, so the bend reaches it |
+//! | `canal_length` | 6 | 9.5 | "a long slender canal": below the body whorl it is about as long as spire + body whorl (H + D at θ_end ≈ 8 D there) |
+//! | `canal_radius`, `canal_tip_radius` | 0.6, 0.2 | 0.7, 0.25 | the line is now the canal itself, so a little stouter; it carries the axial rows |
+//! | `canal_tilt`, `canal_bend` | 45°, 30° | 70°, 70° | the line runs steeply in to the axis (x = −R/D ≈ −2.93) and then straight down it: every instance of the last whorl lands on the same narrow tube instead of fanning into a funnel |
+//! | `canal_bend_length` (new) | (1) | 0.47 | the bend covers the run to the axis (4.5 D); the rest is straight along it |
+//! | `spine_radius` | 0.22 | 0.3 | the taper of eq 10.10 leaves r/5 at the tip: 0.3 D keeps the tips of the body whorl's spines about a voxel wide at the figures' resolution instead of dotted |
+//! | `spine_sizes` (whorls 0–5) | 0.7–2.5 | 0.9–2.9 | about 1.2–1.3× longer so the spire's varix spines read |
+//! | `ridge_ring_radius`, `ridge_radius` | 1.05, 0.35 | 1.2, 0.3 | the ridge crest now stands 0.5 D above the tube (was 0.4 D, mostly swallowed by the blend) |
+//! | `axial_span`, `axial_sizes`, `axial_radius` | [0.3, 0.9], [2.2, 1.0], 0.2 | [0.42, 0.88], [1.9, 0.8], 0.24 | rows on the straight canal below the body; shorter, stouter spines that do not turn the canal into a comb |
+//! | `aperture_cone_radius`, `aperture_cone_round` | 0.5, 0.15 | 0.8, 0.2 | neighbouring instances' cones (≈ 0.9 D apart at their bases) overlap and form the wall of Fig 10.10 (b) |
+//! | `inside_wall_*` | see below | | the inside wall makes the opening oval (taller than wide, `tests/figures.rs`) |
+//!
+//! The protoconch ([`super::protoconch`], no parameter) closes the spire's tip.
+//!
 //! α, the angle of a spine or bump around the cross-section, is measured in the section's
 //! xy-plane from local +x (radially away from the shell axis) toward local +y (along the axis,
 //! away from the apex, i.e. *down* toward the canal once the shell is upright): α = −90° points
@@ -216,8 +234,8 @@ impl Default for MurexParams {
 
             axial_counts: vec![6, 5, 6],
             axial_span: [0.42, 0.88],
-            axial_sizes: [1.4, 0.6],
-            axial_radius: 0.2,
+            axial_sizes: [1.9, 0.8],
+            axial_radius: 0.24,
             axial_z_scale: 2.0,
             axial_tilt: 25.0,
             axial_bend_range: [3.0, 9.0],
