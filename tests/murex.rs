@@ -130,11 +130,11 @@ fn the_tree_has_21_sections_and_21_varices() {
     });
     assert_eq!(spine_prims, spines);
     // Body points: 21 sections × 5 instances in the body, plus the sections the aperture
-    // protects (3 × 5) in eq 10.19.
+    // protects (3 × 5) in eq 10.19, plus the protoconch's ball (issue 21).
     let body_points = count_prims(&tree, &|s, part| {
         matches!(s, Skeleton::Point { .. }) && part == part::BODY
     });
-    assert_eq!(body_points, 105 + 15);
+    assert_eq!(body_points, 105 + 15 + 1);
     // Bumps: ⌊s/2⌋ per set, 5 sets per section, 3 sections per whorl.
     let bumps: usize = (0..7).map(|w| 15 * (p.spine_angles[w].len() / 2)).sum();
     assert_eq!(count_prims(&tree, &|_, part| part == part::BUMP), bumps);

@@ -265,8 +265,8 @@ impl Picture {
                 for yy in y0..y1 {
                     for xx in x0..x1 {
                         let i = ((yy * self.width + xx) * 3) as usize;
-                        for c in 0..3 {
-                            sum[c] += self.rgb[i + c] as u32;
+                        for (acc, &v) in sum.iter_mut().zip(&self.rgb[i..i + 3]) {
+                            *acc += v as u32;
                         }
                     }
                 }
