@@ -321,9 +321,9 @@ fn figures_show_their_steps() {
                 count += 1.0;
             }
         }
-        for c in 0..3 {
-            let got = sum[c] / count;
-            let expect = mean.to_array()[c] as f64;
+        for (c, (&total, &m)) in sum.iter().zip(&mean.to_array()).enumerate() {
+            let got = total / count;
+            let expect = m as f64;
             assert!(
                 (got - expect).abs() < 0.06,
                 "swatch ({}) channel {c}: {got:.3} vs the texture's mean {expect:.3}",
