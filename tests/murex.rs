@@ -16,7 +16,8 @@
 //!   sampled surface;
 //! * `whorl build murex --param/--params/--seed` (the seed is the only source of
 //!   randomness: with jitter and bends off, two seeds give the same bytes) and its errors;
-//! * `whorl figures` writes one PNG per figure of the chapter, one panel per stage.
+//! * `whorl figures` writes one PNG per figure of the chapter, one panel per stage (and
+//!   10.12's four texture swatches).
 
 use glam::{DQuat, DVec3, Vec3A};
 use whorl::blobtree::{Model, Node, Skeleton};
@@ -129,11 +130,11 @@ fn the_tree_has_21_sections_and_21_varices() {
     });
     assert_eq!(spine_prims, spines);
     // Body points: 21 sections × 5 instances in the body, plus the sections the aperture
-    // protects (3 × 5) in eq 10.19.
+    // protects (3 × 5) in eq 10.19, plus the protoconch's ball (issue 21).
     let body_points = count_prims(&tree, &|s, part| {
         matches!(s, Skeleton::Point { .. }) && part == part::BODY
     });
-    assert_eq!(body_points, 105 + 15);
+    assert_eq!(body_points, 105 + 15 + 1);
     // Bumps: ⌊s/2⌋ per set, 5 sets per section, 3 sections per whorl.
     let bumps: usize = (0..7).map(|w| 15 * (p.spine_angles[w].len() / 2)).sum();
     assert_eq!(count_prims(&tree, &|_, part| part == part::BUMP), bumps);
@@ -633,6 +634,7 @@ fn figures_writes_one_png_per_figure() {
         ("10.9", 2),
         ("10.10", 3),
         ("10.11", 2),
+        ("10.12", 4),
         ("10.13b", 1),
     ];
     let dir = tempfile::tempdir().unwrap();
@@ -664,7 +666,9 @@ fn figures_writes_one_png_per_figure() {
             .read_info()
             .unwrap();
         let info = reader.info();
-        assert_eq!(info.width, 40 * panels, "figure {id}");
+        // 10.13b's single panel is twice the panel width (issue 21).
+        let scale = if id == "10.13b" { 2 } else { 1 };
+        assert_eq!(info.width, 40 * panels * scale, "figure {id}");
         assert!(info.height >= 30, "figure {id}: aspect 0.75 or more");
     }
     let (ok, err) = run(&["figures", "--out", &o, "--only", "10.99"]);

@@ -31,6 +31,7 @@
 //! | 10.22 | [`vb_whorl`] (with [`section_support`]), [`body`] |
 //! | 10.23 | [`murex`] |
 //! | `wall` (hollow shell) | [`cavity`], [`hollow`] (with [`body_tube_radius`]): B_g's point (eq 10.9, `g_point_radius`·D(θ) of eq 10.3) shrunk by the wall along the helico-spiral (eq 10.1–10.6), subtracted from B_body before eq 10.20 |
+//! | (ours) | [`protoconch`]: the closed tip of the spire, blended in [`body`] |
 //!
 //! **Indexing.** Whorls count from 0 (w = 0 is the apex whorl, w_count − 1 the body whorl)
 //! and varices within a whorl from 1 (v = 1..=v_count). This is the reading under which the
@@ -73,8 +74,8 @@ pub use aperture::{
     body_with_aperture, body_with_opening, inside_wall,
 };
 pub use body::{
-    b_point, body, body_from_sections, generating_surface, section_angle, section_index,
-    section_support, vb_whorl, whorl_section,
+    b_point, body, body_from_sections, generating_surface, protoconch, section_angle,
+    section_index, section_support, vb_whorl, whorl_section,
 };
 pub use bumps::{
     BumpStage, bump, bump_section, bump_section_staged, bump_set, jittered_bump_scale,
