@@ -11,15 +11,14 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use whorl::blobtree::Model;
-use whorl::level_set::{LevelSet, narrow_band};
+use whorl::level_set::LevelSet;
 use whorl::mesh::{self, MeshOptions};
-use whorl::sample::{SampleOptions, sample};
+use whorl::pipeline::{BuildOptions, ModelSpec, build};
 
 fn level_set(name: &str, res: u32) -> LevelSet {
-    let model = Model::compile(&whorl::models::builtin(name).unwrap()).unwrap();
-    let opts = SampleOptions::for_resolution(&model, res, 3.0).unwrap();
-    narrow_band(sample(&model, &opts).unwrap(), &Default::default())
+    build(&ModelSpec::builtin(name), &BuildOptions::at_resolution(res))
+        .unwrap()
+        .into_level_set()
 }
 
 fn bench_extract(c: &mut Criterion) {

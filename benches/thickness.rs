@@ -15,15 +15,16 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use whorl::blobtree::{Model, Node};
+use whorl::blobtree::Node;
+use whorl::level_set::LevelSet;
 use whorl::level_set::thickness::{ThicknessOptions, thickness};
-use whorl::level_set::{LevelSet, narrow_band};
-use whorl::sample::{SampleOptions, sample};
+use whorl::pipeline::{BuildOptions, ModelSpec, build};
 
 fn level_set(tree: &Node, res: u32) -> LevelSet {
-    let model = Model::compile(tree).expect("compiles");
-    let opts = SampleOptions::for_resolution(&model, res, 3.0).expect("options");
-    narrow_band(sample(&model, &opts).expect("samples"), &Default::default())
+    let spec = ModelSpec::node("bench", tree.clone());
+    build(&spec, &BuildOptions::at_resolution(res))
+        .expect("builds")
+        .into_level_set()
 }
 
 fn bench(c: &mut Criterion) {

@@ -5,9 +5,9 @@
 use std::f64::consts::{PI, TAU};
 
 use glam::{DVec3, IVec3};
-use whorl::cli::build_contact::{ContactBuild, Resolution, sample_pair};
 use whorl::grid::{Accessor, Grid};
 use whorl::models::anemone::{AnemoneParams, AnemoneScene, builtin_scene};
+use whorl::pipeline::{ContactBuild, Resolution, sample_pair};
 use whorl::sample::SubLeaf;
 
 /// Trilinear interpolation of a grid at a world point (voxel centres at ijk·h).

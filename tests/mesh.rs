@@ -7,16 +7,17 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use glam::{DVec3, IVec3};
-use whorl::blobtree::{Model, Node};
+use whorl::blobtree::Node;
 use whorl::grid::{Grid, LEAF_SIZE, Leaf, LeafMask, TileLevel};
-use whorl::level_set::{LevelSet, narrow_band};
+use whorl::level_set::LevelSet;
 use whorl::mesh::{self, Mesh, MeshOptions, MeshReport};
-use whorl::sample::{SampleOptions, sample};
+use whorl::pipeline::{BuildOptions, ModelSpec, build};
 
 fn level_set_of(root: &Node, res: u32) -> LevelSet {
-    let model = Model::compile(root).unwrap();
-    let opts = SampleOptions::for_resolution(&model, res, 3.0).unwrap();
-    narrow_band(sample(&model, &opts).unwrap(), &Default::default())
+    let spec = ModelSpec::node("test", root.clone());
+    build(&spec, &BuildOptions::at_resolution(res))
+        .unwrap()
+        .into_level_set()
 }
 
 fn level_set(name: &str, res: u32) -> LevelSet {

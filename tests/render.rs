@@ -6,17 +6,18 @@ use std::path::Path;
 use std::process::Command;
 
 use glam::DVec3;
-use whorl::blobtree::{Model, Node};
-use whorl::level_set::{LevelSet, narrow_band};
+use whorl::blobtree::Node;
+use whorl::level_set::LevelSet;
+use whorl::pipeline::{BuildOptions, ModelSpec, build};
 use whorl::render::{
     Image, MISS_PART, RenderGrids, RenderOptions, render, render_grids, shade::background,
 };
-use whorl::sample::{SampleOptions, sample};
 
 fn level_set_of(root: &Node, res: u32) -> LevelSet {
-    let model = Model::compile(root).expect("compiles");
-    let opts = SampleOptions::for_resolution(&model, res, 3.0).expect("options");
-    narrow_band(sample(&model, &opts).expect("samples"), &Default::default())
+    let spec = ModelSpec::node("test", root.clone());
+    build(&spec, &BuildOptions::at_resolution(res))
+        .expect("builds")
+        .into_level_set()
 }
 
 fn builtin(name: &str, res: u32) -> LevelSet {

@@ -21,17 +21,18 @@
 use std::process::Command;
 
 use glam::{DVec3, IVec3};
-use whorl::blobtree::{Model, Node};
+use whorl::blobtree::Node;
+use whorl::level_set::LevelSet;
 use whorl::level_set::thickness::{
     Measure, ReportOptions, Thickness, ThicknessOptions, report, thickness,
 };
-use whorl::level_set::{LevelSet, narrow_band};
-use whorl::sample::{SampleOptions, sample};
+use whorl::pipeline::{BuildOptions, ModelSpec, build};
 
 fn level_set(tree: &Node, res: u32) -> LevelSet {
-    let model = Model::compile(tree).unwrap();
-    let opts = SampleOptions::for_resolution(&model, res, 3.0).unwrap();
-    narrow_band(sample(&model, &opts).unwrap(), &Default::default())
+    let spec = ModelSpec::node("test", tree.clone());
+    build(&spec, &BuildOptions::at_resolution(res))
+        .unwrap()
+        .into_level_set()
 }
 
 fn shell(r2: f64, r1: f64) -> Node {

@@ -298,7 +298,7 @@ fn run_job(
     // A previous run of this job that was killed may have left temporaries: remove them, and
     // the old manifest, which no longer describes the outputs once any of them is rewritten.
     for p in outputs.iter().chain([&manifest_path]) {
-        crate::io::remove_stale_temporaries(p);
+        whorl::io::remove_stale_temporaries(p);
     }
     let _ = std::fs::remove_file(&manifest_path);
 

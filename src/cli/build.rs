@@ -3,12 +3,13 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use serde::Serialize;
 
-use crate::blobtree::Model;
-use crate::level_set::{LevelSet, NarrowBandOptions, narrow_band};
-use crate::sample::{Counters, DEFAULT_BAND, SampleOptions, model_box, plan};
+use whorl::io::vdb::WriteOptions;
+use whorl::ops::ContactReport;
+use whorl::pipeline::{self, BuildOptions, Resolution, StagePeak, VdbOptions, prepare};
+use whorl::sample::{Counters, DEFAULT_BAND};
 
 /// Options of `whorl build`.
 #[derive(clap::Args, Debug)]
@@ -45,7 +46,7 @@ pub struct Args {
     /// leaves), 1 (4³ sub-cells) or 2 (4³ and 2³). The output is the same; only the work
     /// differs (for comparisons)
     #[arg(long, default_value = "1", value_parser = parse_sub_leaf)]
-    pub sub_leaf: crate::sample::SubLeaf,
+    pub sub_leaf: whorl::sample::SubLeaf,
     /// Write the grids (surface, color, part; density with --fog) to this .vdb file.
     #[arg(short = 'o', long)]
     pub output: Option<PathBuf>,
@@ -106,21 +107,11 @@ pub fn parse_size(s: &str) -> std::result::Result<u64, String> {
 }
 
 /// `--sub-leaf`: the number of culled levels below the leaves, 0, 1 or 2.
-fn parse_sub_leaf(s: &str) -> Result<crate::sample::SubLeaf, String> {
+fn parse_sub_leaf(s: &str) -> Result<whorl::sample::SubLeaf, String> {
     s.parse::<u8>()
         .ok()
-        .and_then(crate::sample::SubLeaf::from_levels)
+        .and_then(whorl::sample::SubLeaf::from_levels)
         .ok_or_else(|| format!("expected 0, 1 or 2 culled levels, got '{s}'"))
-}
-
-/// Half of the machine's memory (`MemTotal` of /proc/meminfo), or 4 GiB if unknown.
-pub fn default_max_memory() -> u64 {
-    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|s| {
-        let line = s.lines().find(|l| l.starts_with("MemTotal:"))?;
-        let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-        Some(kb * 1024)
-    });
-    total.map_or(4 << 30, |t| t / 2)
 }
 
 /// The JSON report (DESIGN.md, command line).
@@ -173,13 +164,6 @@ struct MemoryReport {
     topology_bytes: Option<usize>,
 }
 
-/// The peak resident memory at the end of one stage.
-#[derive(Serialize)]
-struct StagePeak {
-    stage: &'static str,
-    bytes: Option<u64>,
-}
-
 #[derive(Serialize, Default)]
 struct Timings {
     compile: f64,
@@ -196,49 +180,25 @@ struct Timings {
     total: f64,
 }
 
-/// The built-in models whose tree depends on parameters (and the seed); [`model_source`]
-/// builds them, everything else goes to [`super::load_model`].
-const PARAMETRIC: &[&str] = &["murex"];
-
-/// The tree of MODEL with its parameters (`--params FILE`, then each `--param KEY=VALUE`) and
-/// seed; a model without parameters given any is an error naming the models that take them.
-pub(super) fn model_source(
-    model: &str,
+/// The report of a contact pair's build.
+#[derive(Serialize)]
+struct PairReport<'a> {
+    model: &'a str,
+    resolution: Option<u32>,
+    voxel_size: f64,
+    band_voxels: f64,
     seed: u64,
-    param_file: Option<&std::path::Path>,
-    params: &[String],
-) -> Result<super::ModelSource> {
-    if model == "murex" {
-        let p = murex_params(param_file, params)?;
-        return Ok(super::ModelSource {
-            name: model.to_string(),
-            root: crate::models::murex::murex(&p, seed),
-        });
-    }
-    if !params.is_empty() || param_file.is_some() {
-        bail!(
-            "the model '{model}' has no parameters (--param/--params); the models with parameters are: {}",
-            PARAMETRIC.join(", ")
-        );
-    }
-    super::load_model(model)
-}
-
-/// The murex parameters: the defaults, or `param_file`'s (a partial RON struct), then each
-/// `KEY=VALUE` of `params` in order; the first bad file, key or value is the error.
-pub(super) fn murex_params(
-    param_file: Option<&std::path::Path>,
-    params: &[String],
-) -> Result<crate::models::murex::MurexParams> {
-    use crate::models::murex::MurexParams;
-    let mut p = match param_file {
-        Some(f) => MurexParams::from_ron_file(f).map_err(anyhow::Error::msg)?,
-        None => MurexParams::default(),
-    };
-    for kv in params {
-        p.set_assignment(kv).map_err(anyhow::Error::msg)?;
-    }
-    Ok(p)
+    threads: usize,
+    active_voxels: u64,
+    leaf_count: usize,
+    field_evaluations: u64,
+    contact: ContactReport,
+    seconds_sample: f64,
+    seconds_contact: f64,
+    seconds_total: f64,
+    peak_rss_bytes: Option<u64>,
+    grids: Vec<&'static str>,
+    outputs: Vec<String>,
 }
 
 /// Runs the build.
@@ -247,273 +207,201 @@ pub fn run(a: Args) -> Result<()> {
     pool.install(|| build(&a))
 }
 
-fn build(a: &Args) -> Result<()> {
-    if let Some(pair) = crate::models::contact_pair(&a.model, a.seed) {
-        if a.tile_blocks.is_some() {
-            bail!(
-                "--tile-blocks is not supported for the contact pair {} (it is built untiled)",
-                a.model
-            );
-        }
-        return super::build_contact::build(a, &pair);
-    }
-    let t0 = Instant::now();
-    let src = model_source(&a.model, a.seed, a.param_file.as_deref(), &a.params)?;
-    let model = Model::compile(&src.root)
-        .with_context(|| format!("cannot compile the model {}", a.model))?;
-    let t_compile = t0.elapsed().as_secs_f64();
-    let opts = match a.voxel_size {
-        Some(h) => SampleOptions::new(h, a.band)?,
-        None => SampleOptions::for_resolution(&model, a.res, a.band)?,
-    };
-    let bbox = model_box(&model, (opts.voxel_size / 8.0) as f32)?;
-    let opts = SampleOptions {
+/// The library's options for `a`.
+fn options(a: &Args) -> BuildOptions {
+    BuildOptions {
+        resolution: match a.voxel_size {
+            Some(h) => Resolution::VoxelSize(h),
+            None => Resolution::Voxels(a.res),
+        },
+        band: a.band,
         sub_leaf: a.sub_leaf,
-        ..opts
-    };
-    let t_bounds = t0.elapsed().as_secs_f64() - t_compile;
-    let peak = |stage| StagePeak {
-        stage,
-        bytes: super::peak_rss_bytes(),
-    };
-    let mut peaks = vec![peak("bounds")];
-    let t1 = Instant::now();
-    let plan = plan(&model, &opts)?;
-    let max_memory = a.max_memory.unwrap_or_else(default_max_memory);
-    let estimate = crate::tiled::untiled_peak_estimate(&plan);
-    let tile_blocks = match a.tile_blocks {
-        Some(k) => Some(k as usize),
-        None if estimate > max_memory => Some(crate::tiled::tile_blocks_for(max_memory)),
-        None => None,
-    };
-    let mut memory = MemoryReport {
-        max_memory_bytes: max_memory,
-        estimated_untiled_peak_bytes: estimate,
-        tiled: tile_blocks.is_some(),
-        tiles: None,
-        tile_blocks: None,
-        max_tile_leaves: None,
-        topology_bytes: None,
-    };
-    if let Some(k) = tile_blocks {
-        let why = if a.tile_blocks.is_some() {
-            "--tile-blocks builds in tiles".to_string()
-        } else {
-            format!(
-                "the untiled build is estimated at {} MiB, over --max-memory {} MiB, so it is built in tiles",
-                estimate >> 20,
-                max_memory >> 20
-            )
-        };
+        max_memory: a.max_memory,
+        tile_blocks: a.tile_blocks.map(|k| k as usize),
+    }
+}
+
+fn build(a: &Args) -> Result<()> {
+    let t0 = Instant::now();
+    let spec = super::model_spec(&a.model, a.seed, a.param_file.as_deref(), &a.params)?;
+    let prepared = prepare(&spec, &options(a)).map_err(|e| match e {
+        pipeline::Error::Tiling(m) if a.tile_blocks.is_some() => {
+            anyhow::anyhow!("--tile-blocks: {m}")
+        }
+        e => e.into(),
+    })?;
+    let name = prepared.name().to_string();
+    if let Some(why) = prepared.tiling_reason() {
         if a.mesh.is_some() || a.preview.is_some() {
             bail!(
                 "{why}, and a tiled build writes only the .vdb: --mesh and --preview need the whole level set (run them with `whorl mesh` / `whorl render` on the .vdb, or raise --max-memory)"
             );
         }
-        let Some(path) = &a.output else {
+        if a.output.is_none() {
             bail!("{why}, and a tiled build needs an output file (-o OUT.vdb)");
-        };
-        super::ensure_parent(path)?;
-        let wopts = crate::io::vdb::WriteOptions {
+        }
+    }
+    let vdb_opts = VdbOptions {
+        fog: a.fog,
+        write: WriteOptions {
             half: a.half,
             ..Default::default()
-        };
-        crate::io::remove_stale_temporaries(path);
-        let writer = crate::io::vdb::TiledWriter::new(path, a.fog, &wopts)
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        let mut progress = TileProgress::new(&src.name);
-        let st = crate::tiled::build_tiled(
-            &model,
-            &plan,
-            &NarrowBandOptions::default(),
-            k,
-            writer,
-            &mut |done, total| progress.tile(done, total),
-        )
-        .with_context(|| format!("cannot write {}", path.display()))?;
-        let t_plan = t1.elapsed().as_secs_f64()
-            - st.sample_seconds
-            - st.level_set_seconds
-            - st.write_seconds;
-        if st.active_voxels == 0 {
-            let _ = std::fs::remove_file(path);
-            bail!(
-                "the model {} has no surface at voxel size {}",
-                src.name,
-                opts.voxel_size
-            );
+        },
+    };
+    let mut outputs: Vec<String> = Vec::new();
+    let (mut stats, built) = match &a.output {
+        Some(path) => {
+            let mut progress = TileProgress::new(&name);
+            let (stats, built) =
+                prepared.write_vdb(path, &vdb_opts, &mut |d, t| progress.tile(d, t))?;
+            outputs.push(path.display().to_string());
+            (stats, built)
         }
-        memory.tiles = Some(st.tiles);
-        memory.tile_blocks = Some(st.tile_blocks);
-        memory.max_tile_leaves = Some(st.max_tile_leaves);
-        memory.topology_bytes = Some(st.topology_bytes);
-        let counters = st.counters.clone();
-        let active = st.active_voxels;
+        None => {
+            let built = prepared.build()?;
+            (built.stats.clone(), Some(built))
+        }
+    };
+    let mut t_mesh = None;
+    let mut t_preview = None;
+    if let Some(built) = &built {
+        let ls = built.level_set();
+        if let Some(path) = &a.mesh {
+            let t = Instant::now();
+            super::ensure_parent(path)?;
+            let mesh = whorl::mesh::extract_level_set(ls, &Default::default());
+            whorl::mesh::write(&mesh, path)?;
+            t_mesh = Some(t.elapsed().as_secs_f64());
+            stats.peak_rss_after.push(StagePeak::now("mesh"));
+            outputs.push(path.display().to_string());
+        }
+        if let Some(path) = &a.preview {
+            let t = Instant::now();
+            let img = whorl::render::render(ls, &whorl::render::RenderOptions::default())?;
+            super::render::write(&img, path, None)?;
+            t_preview = Some(t.elapsed().as_secs_f64());
+            stats.peak_rss_after.push(StagePeak::now("preview"));
+            outputs.push(path.display().to_string());
+        }
+    }
+    let grids = match &built {
+        Some(b) => b.grid_names(a.fog),
+        None if a.fog => vec!["surface", "color", "part", "density"],
+        None => vec!["surface", "color", "part"],
+    };
+    let resolution = a.voxel_size.is_none().then_some(a.res);
+    if let Some(r) = &stats.contact {
+        let active = stats.active_voxels;
         eprintln!(
-            "{}: voxel size {:.6}, {} active voxels in {} leaves, {} field evaluations ({:.2} per active voxel), {} tiles of {} blocks, {:.2} s",
-            src.name,
-            opts.voxel_size,
+            "{}: voxel size {:.6}, {} active voxels in {} leaves (union), {} field evaluations; \
+             contact: {} voxels inside both, depth {:.6}, width {:.6}, amplitude {:.6}; {:.2} s",
+            name,
+            stats.voxel_size,
             active,
-            st.leaf_count,
+            stats.leaf_count,
+            stats.counters.field_evaluations,
+            r.interpenetration_voxels,
+            r.depth_a,
+            r.width,
+            r.amplitude_a,
+            t0.elapsed().as_secs_f64()
+        );
+        if let Some(path) = &a.report {
+            let report = PairReport {
+                model: &a.model,
+                resolution,
+                voxel_size: stats.voxel_size,
+                band_voxels: a.band,
+                seed: a.seed,
+                threads: rayon::current_num_threads(),
+                active_voxels: active,
+                leaf_count: stats.leaf_count,
+                field_evaluations: stats.counters.field_evaluations,
+                contact: *r,
+                seconds_sample: stats.timings.sample,
+                seconds_contact: stats.timings.level_set,
+                seconds_total: t0.elapsed().as_secs_f64(),
+                peak_rss_bytes: super::peak_rss_bytes(),
+                grids,
+                outputs,
+            };
+            super::write_json(path, &report)?;
+        }
+        return Ok(());
+    }
+    let active = stats.active_voxels;
+    let counters = &stats.counters;
+    match &stats.tiles {
+        Some(st) => eprintln!(
+            "{}: voxel size {:.6}, {} active voxels in {} leaves, {} field evaluations ({:.2} per active voxel), {} tiles of {} blocks, {:.2} s",
+            name,
+            stats.voxel_size,
+            active,
+            stats.leaf_count,
             counters.field_evaluations,
             counters.field_evaluations as f64 / active as f64,
             st.tiles,
             st.tile_blocks,
             t0.elapsed().as_secs_f64()
-        );
-        if let Some(rp) = &a.report {
-            let report = Report {
-                model: src.name.clone(),
-                resolution: a.voxel_size.is_none().then_some(a.res),
-                voxel_size: opts.voxel_size,
-                band_voxels: opts.band,
-                seed: a.seed,
-                threads: rayon::current_num_threads(),
-                bbox_min: bbox.min.to_array(),
-                bbox_max: bbox.max.to_array(),
-                active_voxels: active,
-                leaf_count: st.leaf_count,
-                primitive_count: model.primitive_count(),
-                node_count: model.node_count(),
-                field_evaluations: counters.field_evaluations,
-                dense_evaluations: plan.dense_evaluations(),
-                primitive_evaluations: counters.primitive_evaluations,
-                supporting_primitives_per_evaluation: counters.supporting_per_evaluation(),
-                primitives_per_evaluation: counters.primitives_per_evaluation(),
-                surface_mem_bytes: st.topology_bytes,
-                bytes_per_active_voxel: st.topology_bytes as f64 / active as f64,
-                counters,
-                timings: Timings {
-                    compile: t_compile,
-                    bounds: t_bounds,
-                    sample: t_plan + st.sample_seconds,
-                    level_set: st.level_set_seconds,
-                    write: Some(st.write_seconds),
-                    mesh: None,
-                    preview: None,
-                    total: t0.elapsed().as_secs_f64(),
-                },
-                peak_rss_bytes: super::peak_rss_bytes(),
-                // Tiles sample, march and write in turn: one peak for the three.
-                peak_rss_after: {
-                    peaks.push(peak("tiles"));
-                    std::mem::take(&mut peaks)
-                },
-                grids: if a.fog {
-                    vec!["surface", "color", "part", "density"]
-                } else {
-                    vec!["surface", "color", "part"]
-                },
-                outputs: vec![path.display().to_string()],
-                memory,
-            };
-            super::write_json(rp, &report)?;
-        }
-        return Ok(());
+        ),
+        None => eprintln!(
+            "{}: voxel size {:.6}, {} active voxels in {} leaves, {} field evaluations ({:.2} per active voxel), {:.2} s",
+            name,
+            stats.voxel_size,
+            active,
+            stats.leaf_count,
+            counters.field_evaluations,
+            counters.field_evaluations as f64 / active as f64,
+            t0.elapsed().as_secs_f64()
+        ),
     }
-    let s = plan.sample_all(&model);
-    let t_sample = t1.elapsed().as_secs_f64();
-    peaks.push(peak("sample"));
-    let counters = s.counters.clone();
-    let dense = s.dense_evaluations;
-    let t2 = Instant::now();
-    let ls: LevelSet = narrow_band(s, &NarrowBandOptions::default());
-    let t_ls = t2.elapsed().as_secs_f64();
-    peaks.push(peak("level_set"));
-    let active = ls.surface.active_voxel_count();
-    if active == 0 {
-        bail!(
-            "the model {} has no surface at voxel size {}",
-            src.name,
-            opts.voxel_size
-        );
-    }
-    let mut outputs: Vec<String> = Vec::new();
-    let mut t_write = None;
-    if let Some(path) = &a.output {
-        let t = Instant::now();
-        super::ensure_parent(path)?;
-        let opts = crate::io::vdb::WriteOptions {
-            half: a.half,
-            ..Default::default()
-        };
-        crate::io::vdb::write_level_set(path, &ls, a.fog, &opts)
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        t_write = Some(t.elapsed().as_secs_f64());
-        peaks.push(peak("write"));
-        outputs.push(path.display().to_string());
-    }
-    let mut t_mesh = None;
-    if let Some(path) = &a.mesh {
-        let t = Instant::now();
-        super::ensure_parent(path)?;
-        let mesh = crate::mesh::extract_level_set(&ls, &Default::default());
-        crate::mesh::write(&mesh, path)?;
-        t_mesh = Some(t.elapsed().as_secs_f64());
-        peaks.push(peak("mesh"));
-        outputs.push(path.display().to_string());
-    }
-    let mut t_preview = None;
-    if let Some(path) = &a.preview {
-        let t = Instant::now();
-        let img = crate::render::render(&ls, &crate::render::RenderOptions::default())?;
-        super::render::write(&img, path, None)?;
-        t_preview = Some(t.elapsed().as_secs_f64());
-        peaks.push(peak("preview"));
-        outputs.push(path.display().to_string());
-    }
-    let mem = ls.surface.mem_bytes();
-    eprintln!(
-        "{}: voxel size {:.6}, {} active voxels in {} leaves, {} field evaluations ({:.2} per active voxel), {:.2} s",
-        src.name,
-        opts.voxel_size,
-        active,
-        ls.surface.leaf_count(),
-        counters.field_evaluations,
-        counters.field_evaluations as f64 / active as f64,
-        t0.elapsed().as_secs_f64()
-    );
     if let Some(path) = &a.report {
+        let m = stats.memory.expect("a single model has a memory plan");
+        let bbox = stats.bbox.expect("a single model has a box");
         let report = Report {
-            model: src.name.clone(),
-            resolution: a.voxel_size.is_none().then_some(a.res),
-            voxel_size: opts.voxel_size,
-            band_voxels: opts.band,
+            model: name.clone(),
+            resolution,
+            voxel_size: stats.voxel_size,
+            band_voxels: stats.band,
             seed: a.seed,
             threads: rayon::current_num_threads(),
             bbox_min: bbox.min.to_array(),
             bbox_max: bbox.max.to_array(),
             active_voxels: active,
-            leaf_count: ls.surface.leaf_count(),
-            primitive_count: model.primitive_count(),
-            node_count: model.node_count(),
+            leaf_count: stats.leaf_count,
+            primitive_count: stats.primitive_count,
+            node_count: stats.node_count,
             field_evaluations: counters.field_evaluations,
-            dense_evaluations: dense,
+            dense_evaluations: stats.dense_evaluations,
             primitive_evaluations: counters.primitive_evaluations,
             supporting_primitives_per_evaluation: counters.supporting_per_evaluation(),
             primitives_per_evaluation: counters.primitives_per_evaluation(),
-            surface_mem_bytes: mem,
-            bytes_per_active_voxel: mem as f64 / active as f64,
-            counters,
+            surface_mem_bytes: stats.surface_mem_bytes,
+            bytes_per_active_voxel: stats.surface_mem_bytes as f64 / active as f64,
+            counters: counters.clone(),
             timings: Timings {
-                compile: t_compile,
-                bounds: t_bounds,
-                sample: t_sample,
-                level_set: t_ls,
-                write: t_write,
+                compile: stats.timings.compile,
+                bounds: stats.timings.bounds,
+                sample: stats.timings.sample,
+                level_set: stats.timings.level_set,
+                write: stats.timings.write,
                 mesh: t_mesh,
                 preview: t_preview,
                 total: t0.elapsed().as_secs_f64(),
             },
             peak_rss_bytes: super::peak_rss_bytes(),
-            peak_rss_after: peaks,
-            grids: if a.fog {
-                vec!["surface", "color", "part", "density"]
-            } else {
-                vec!["surface", "color", "part"]
-            },
+            peak_rss_after: stats.peak_rss_after.clone(),
+            grids,
             outputs,
-            memory,
+            memory: MemoryReport {
+                max_memory_bytes: m.max_memory_bytes,
+                estimated_untiled_peak_bytes: m.estimated_untiled_peak_bytes,
+                tiled: stats.tiles.is_some(),
+                tiles: stats.tiles.map(|t| t.tiles),
+                tile_blocks: stats.tiles.map(|t| t.tile_blocks),
+                max_tile_leaves: stats.tiles.map(|t| t.max_tile_leaves),
+                topology_bytes: stats.tiles.map(|t| t.topology_bytes),
+            },
         };
         super::write_json(path, &report)?;
     }

@@ -1,14 +1,14 @@
 //! `whorl contact A.vdb B.vdb -o OUT.vdb [--width W] [--alpha A] [--rigid]
 //! [--preserve-volume]`: precise contact modelling between two level sets (library:
-//! [`crate::grid::ops::contact_placed`]).
+//! [`whorl::ops::contact_placed`]).
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
-use super::csg::{read_level_set, write_grids};
-use crate::grid::ops::{ContactOptions, Placed, contact_placed};
-use crate::io::vdb::{GridClass, GridDataRef};
+use super::csg::{read, write_grids};
+use whorl::ops::{ContactOptions, Placed, contact_placed};
+use whorl::pipeline::contact_grids;
 
 /// Options of `whorl contact`.
 #[derive(clap::Args, Debug)]
@@ -45,8 +45,10 @@ pub struct Args {
 
 /// Runs `whorl contact`.
 pub fn run(a: Args) -> Result<()> {
-    let (la, ta) = read_level_set(&a.a)?;
-    let (lb, tb) = read_level_set(&a.b)?;
+    let fa = read(&a.a)?;
+    let fb = read(&a.b)?;
+    let (la, ta) = (&fa.level_set, fa.transform);
+    let (lb, tb) = (&fb.level_set, fb.transform);
     let opts = ContactOptions {
         width: a.width,
         alpha: a.alpha,
@@ -54,14 +56,13 @@ pub fn run(a: Args) -> Result<()> {
         preserve_volume: a.preserve_volume,
         ..Default::default()
     };
-    let c =
-        contact_placed(Placed::new(&la, ta), Placed::new(&lb, tb), &opts).with_context(|| {
-            format!(
-                "cannot model the contact of {} and {}",
-                a.a.display(),
-                a.b.display()
-            )
-        })?;
+    let c = contact_placed(Placed::new(la, ta), Placed::new(lb, tb), &opts).with_context(|| {
+        format!(
+            "cannot model the contact of {} and {}",
+            a.a.display(),
+            a.b.display()
+        )
+    })?;
     write_grids(&a.output, ta, &contact_grids(&c), a.half)?;
     let r = &c.report;
     if r.interpenetration_voxels == 0 {
@@ -89,34 +90,4 @@ pub fn run(a: Args) -> Result<()> {
         super::write_json(path, r)?;
     }
     Ok(())
-}
-
-/// The grids of a contact's output file: `surface` (the union), `surface_a`, `surface_b`
-/// (the deformed objects), `color` and `part` (of the union).
-pub fn contact_grids(
-    c: &crate::grid::ops::Contact,
-) -> Vec<(&'static str, GridClass, GridDataRef<'_>)> {
-    vec![
-        (
-            "surface",
-            GridClass::LevelSet,
-            GridDataRef::Float(&c.union.surface),
-        ),
-        (
-            "surface_a",
-            GridClass::LevelSet,
-            GridDataRef::Float(&c.a.surface),
-        ),
-        (
-            "surface_b",
-            GridClass::LevelSet,
-            GridDataRef::Float(&c.b.surface),
-        ),
-        (
-            "color",
-            GridClass::Unknown,
-            GridDataRef::Vec3(&c.union.color),
-        ),
-        ("part", GridClass::Unknown, GridDataRef::Int(&c.union.part)),
-    ]
 }

@@ -1,7 +1,7 @@
 //! `whorl figures --out DIR`: the chapter's figures, one PNG per figure, its panels (the
 //! stages the chapter shows left to right) side by side.
 //!
-//! Each panel is a model set-up of [`crate::models::murex::figure_models_with`] (or any
+//! Each panel is a model set-up of [`whorl::models::murex::figure_models_with`] (or any
 //! built-in model, by name), sampled at `--res`, rendered at `--panel-width` with the
 //! figure's own view, and framed on its own surface. The figures and their panels are the
 //! table [`FIGURES`]; figure 10.1's panel is the contact pair `anemone`, sampled and fitted
@@ -12,10 +12,10 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use crate::blobtree::{Model, Node};
-use crate::level_set::{NarrowBandOptions, narrow_band};
-use crate::render::{RenderOptions, render};
-use crate::sample::{DEFAULT_BAND, SampleOptions, SubLeaf, sample};
+use whorl::blobtree::{Model, Node};
+use whorl::level_set::{NarrowBandOptions, narrow_band};
+use whorl::render::{RenderOptions, render};
+use whorl::sample::{DEFAULT_BAND, SampleOptions, SubLeaf, sample};
 
 /// Options of `whorl figures`.
 #[derive(clap::Args, Debug)]
@@ -190,8 +190,12 @@ fn run_in_pool(a: &Args) -> Result<()> {
         bail!("--res must be within [8, 4096], got {}", a.res);
     }
     let figures = select(&a.only)?;
-    let params = super::build::murex_params(a.param_file.as_deref(), &a.params)?;
-    let setups = crate::models::murex::figure_models_with(&params, a.seed);
+    let params = whorl::pipeline::ModelParams {
+        file: a.param_file.clone(),
+        assignments: a.params.clone(),
+    }
+    .murex()?;
+    let setups = whorl::models::murex::figure_models_with(&params, a.seed);
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create the folder {}", a.out.display()))?;
     for f in &figures {
@@ -206,7 +210,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
                     a.azimuth.unwrap_or(f.view.0),
                     a.elevation.unwrap_or(f.view.1),
                 );
-                if let Some(pair) = crate::models::contact_pair(name, a.seed) {
+                if let Some(pair) = whorl::models::contact_pair(name, a.seed) {
                     return render_contact_panel(&pair, a, pw, ph, view);
                 }
                 let root = panel_model(&setups, name)?;
@@ -223,7 +227,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
             }
         }
         let path = a.out.join(format!("fig-{}.png", f.id));
-        crate::render::image::write_srgb8_png(&path, width, ph, &rgb)?;
+        whorl::render::image::write_srgb8_png(&path, width, ph, &rgb)?;
         eprintln!(
             "{}: figure {} ({}), {} panel(s) of {pw}x{ph} at res {}, {:.2} s",
             path.display(),
@@ -242,7 +246,7 @@ fn panel_model(setups: &[(String, Node)], name: &str) -> Result<Node> {
     if let Some((_, n)) = setups.iter().find(|(n, _)| n == name) {
         return Ok(n.clone());
     }
-    crate::models::builtin(name).with_context(|| {
+    whorl::models::builtin(name).with_context(|| {
         format!("the figure panel '{name}' is neither a figure set-up nor a built-in model")
     })
 }
@@ -275,13 +279,13 @@ fn render_panel(
 
 /// Samples a contact pair, fits it by contact and renders the union; its sRGB pixels.
 fn render_contact_panel(
-    pair: &crate::models::ContactPair,
+    pair: &whorl::models::ContactPair,
     a: &Args,
     width: u32,
     height: u32,
     (azimuth, elevation): (f64, f64),
 ) -> Result<Vec<u8>> {
-    use super::build_contact::{Resolution, render_contact, sample_pair};
+    use whorl::pipeline::{Resolution, sample_pair};
     let b = sample_pair(
         pair,
         Resolution::Voxels(a.res),
@@ -294,7 +298,7 @@ fn render_contact_panel(
         ao_samples: a.ao,
         ..RenderOptions::new(width, height)
     };
-    Ok(render_contact(&b.contact, &ro)?.to_srgb8())
+    Ok(render(&b.contact.union, &ro)?.to_srgb8())
 }
 
 #[cfg(test)]
@@ -303,10 +307,10 @@ mod tests {
 
     #[test]
     fn every_panel_is_a_set_up_and_ids_select() {
-        let setups = crate::models::murex::figure_models();
+        let setups = whorl::models::murex::figure_models();
         for f in FIGURES {
             for p in f.panels {
-                let pair = crate::models::contact_pair(p, 1).is_some();
+                let pair = whorl::models::contact_pair(p, 1).is_some();
                 assert!(pair || panel_model(&setups, p).is_ok(), "{p}");
             }
         }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use serde_json::{Value, json};
 
-use crate::io::vdb::{self, GridStorage, MetaValue, VdbFile, VdbGrid, compression_to_string};
+use whorl::io::vdb::{self, GridStorage, MetaValue, VdbFile, VdbGrid, compression_to_string};
 
 /// Options of `whorl info`.
 #[derive(clap::Args, Debug)]

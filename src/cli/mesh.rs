@@ -1,21 +1,25 @@
 //! `whorl mesh FILE.vdb -o OUT`: the iso-surface of a level-set grid of a `.vdb` file as a
 //! mesh (`.ply`, `.obj` or `.glb`), with vertex colours and part ids when the file has
-//! `color` and `part` grids. Prints the counts and the time of each step on stderr.
+//! `color` and `part` grids. `whorl mesh MODEL -o OUT [--res N | --voxel-size H]`: the fast
+//! mesh path of a model ([`whorl::pipeline::mesh_model`]: one-voxel band, no narrow band, no
+//! attributes unless `--colors`). Prints the counts and the time of each step on stderr.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use serde::Serialize;
 
-use crate::io::vdb::{self, GridData};
-use crate::mesh::{self, MeshOptions, MeshReport};
+use whorl::io::vdb::Select;
+use whorl::mesh::{self, MeshOptions, MeshReport};
+use whorl::pipeline::{FastMeshOptions, Resolution, mesh_model};
 
 /// Options of `whorl mesh`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The .vdb file.
-    pub input: PathBuf,
+    /// A .vdb file, or a built-in model name (see `whorl models`) or a .ron scene for the
+    /// fast mesh path.
+    pub input: String,
     /// The mesh to write: .ply, .obj or .glb.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -26,9 +30,19 @@ pub struct Args {
     /// The iso-value of the distance, in world units.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub iso: f32,
-    /// The float grid to mesh (when the file has none of that name: its only level set).
-    #[arg(long, default_value = "surface")]
-    pub grid: String,
+    /// The float grid to mesh (default: `surface`, else the file's first level-set grid).
+    #[arg(long)]
+    pub grid: Option<String>,
+    /// For a model: voxels along the longest side of its surface bounding box.
+    #[arg(long, default_value_t = 256, conflicts_with = "voxel_size")]
+    pub res: u32,
+    /// For a model: the voxel size in world units (instead of --res).
+    #[arg(long)]
+    pub voxel_size: Option<f64>,
+    /// For a model: also evaluate colours and part ids for the vertices (costs the colour
+    /// evaluations; a .vdb file's `color` and `part` grids are used unless --no-attributes).
+    #[arg(long)]
+    pub colors: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -89,31 +103,26 @@ pub fn run(a: Args) -> Result<()> {
 
 fn run_in_pool(a: &Args) -> Result<()> {
     let t0 = Instant::now();
-    let file = vdb::read(&a.input).with_context(|| format!("cannot read {}", a.input.display()))?;
-    let (grid, surface) = super::float_grid(&file, &a.input, &a.grid)?;
-    let t = grid.transform.as_uniform().with_context(|| {
-        format!(
-            "the grid \"{}\" of {} has a non-uniform transform ({}); the mesher needs cubic voxels",
-            grid.name,
-            a.input.display(),
-            grid.transform.map_type()
-        )
-    })?;
-    // Attributes from the grids Whorl writes beside the surface, on the same lattice.
-    let same_lattice = |g: &vdb::VdbGrid| g.transform.as_uniform() == Some(t);
-    let color = file.grids.iter().find_map(|g| match &g.data {
-        GridData::Vec3(c) if g.name == "color" && same_lattice(g) && !a.no_attributes => Some(c),
-        _ => None,
-    });
-    let part = file.grids.iter().find_map(|g| match &g.data {
-        GridData::Int(p) if g.name == "part" && same_lattice(g) && !a.no_attributes => Some(p),
-        _ => None,
-    });
-    let t_read = t0.elapsed().as_secs_f64();
     let opts = MeshOptions {
         iso: a.iso,
         adaptivity: a.adaptivity,
     };
+    let output = a.output.as_path();
+    if !a.input.ends_with(".vdb") {
+        return fast_path(a, &opts);
+    }
+    let input = Path::new(&a.input);
+    let select = Select {
+        grid: a.grid.clone(),
+        attributes: !a.no_attributes,
+    };
+    let file = super::read_level_set(input, &select)?;
+    let t = file.transform;
+    let ls = &file.level_set;
+    let surface = &ls.surface;
+    let color = file.has_color.then_some(&ls.color);
+    let part = file.has_part.then_some(&ls.part);
+    let t_read = t0.elapsed().as_secs_f64();
     let mut best = f64::INFINITY;
     let mut m = mesh::Mesh::default();
     for _ in 0..a.repeat {
@@ -129,7 +138,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
     let threads = rayon::current_num_threads();
     eprintln!(
         "{}: {} triangles, {} vertices from {} leaves (read {:.3} s, mesh {:.4} s on {} threads, {:.1} M triangles/s, write {:.3} s)",
-        a.output.display(),
+        output.display(),
         m.triangle_count(),
         m.vertex_count(),
         surface.leaf_count(),
@@ -141,8 +150,8 @@ fn run_in_pool(a: &Args) -> Result<()> {
     );
     if let Some(path) = &a.report {
         let report = Report {
-            input: a.input.display().to_string(),
-            grid: grid.name.clone(),
+            input: a.input.clone(),
+            grid: file.grid.clone(),
             threads,
             voxel_size: t.voxel_size,
             leaf_count: surface.leaf_count(),
@@ -157,10 +166,97 @@ fn run_in_pool(a: &Args) -> Result<()> {
             },
             triangles_per_second: m.triangle_count() as f64 / best,
             check: mesh::check(&m),
+            outputs: vec![output.display().to_string()],
+            peak_rss_bytes: super::peak_rss_bytes(),
+        };
+        super::write_json(path, &report)?;
+    }
+    Ok(())
+}
+
+/// `whorl mesh MODEL`: the fast mesh path.
+fn fast_path(a: &Args, opts: &MeshOptions) -> Result<()> {
+    if a.grid.is_some() {
+        bail!(
+            "--grid chooses a grid of a .vdb file; {} is a model",
+            a.input
+        );
+    }
+    let spec = super::model_spec(&a.input, 1, None, &[])?;
+    let fo = FastMeshOptions {
+        resolution: match a.voxel_size {
+            Some(h) => Resolution::VoxelSize(h),
+            None => Resolution::Voxels(a.res),
+        },
+        attributes: a.colors,
+        mesh: *opts,
+    };
+    let (m, st) = mesh_model(&spec, &fo)?;
+    let t2 = Instant::now();
+    super::ensure_parent(&a.output)?;
+    mesh::write(&m, &a.output)?;
+    let t_write = t2.elapsed().as_secs_f64();
+    let [t_compile, t_sample, t_mesh] = st.seconds;
+    eprintln!(
+        "{}: {} triangles, {} vertices from {} leaves at voxel size {:.6} (fast path: compile {:.3} s, sample {:.3} s, {} field evaluations, mesh {:.4} s on {} threads, write {:.3} s)",
+        a.output.display(),
+        m.triangle_count(),
+        m.vertex_count(),
+        st.leaf_count,
+        st.voxel_size,
+        t_compile,
+        t_sample,
+        st.counters.field_evaluations,
+        t_mesh,
+        rayon::current_num_threads(),
+        t_write
+    );
+    if let Some(path) = &a.report {
+        let report = FastReport {
+            input: &a.input,
+            threads: rayon::current_num_threads(),
+            voxel_size: st.voxel_size,
+            leaf_count: st.leaf_count,
+            field_evaluations: st.counters.field_evaluations,
+            vertices: m.vertex_count(),
+            triangles: m.triangle_count(),
+            adaptivity: a.adaptivity,
+            timings: FastTimings {
+                compile: t_compile,
+                sample: t_sample,
+                mesh: t_mesh,
+                write: t_write,
+            },
+            check: mesh::check(&m),
             outputs: vec![a.output.display().to_string()],
             peak_rss_bytes: super::peak_rss_bytes(),
         };
         super::write_json(path, &report)?;
     }
     Ok(())
+}
+
+/// The report of the fast path.
+#[derive(Serialize)]
+struct FastReport<'a> {
+    input: &'a str,
+    threads: usize,
+    voxel_size: f64,
+    leaf_count: usize,
+    field_evaluations: u64,
+    vertices: usize,
+    triangles: usize,
+    adaptivity: f32,
+    timings: FastTimings,
+    check: MeshReport,
+    outputs: Vec<String>,
+    peak_rss_bytes: Option<u64>,
+}
+
+#[derive(Serialize)]
+struct FastTimings {
+    compile: f64,
+    sample: f64,
+    mesh: f64,
+    write: f64,
 }

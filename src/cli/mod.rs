@@ -1,17 +1,17 @@
 //! The command line: argument parsing and one file per subcommand. The work is in the
-//! library; this layer turns options into calls and errors into one readable message.
+//! library (mostly [`whorl::pipeline`]); this layer turns options into calls, errors into one
+//! readable message, and results into lines and JSON reports.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
-use crate::blobtree::Node;
-use crate::blobtree::scene::Scene;
+use whorl::io::vdb::{LevelSetFile, Select};
+use whorl::pipeline::{ModelParams, ModelSpec};
 
 mod batch;
 mod build;
-pub mod build_contact;
 mod contact;
 mod csg;
 mod figures;
@@ -76,45 +76,27 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// A model named on the command line: a built-in name or a `.ron` scene path.
-pub struct ModelSource {
-    /// The name for reports (the built-in name, or the scene's name, or its file stem).
-    pub name: String,
-    /// The tree.
-    pub root: Node,
-}
-
-/// Resolves MODEL: an existing file or a name ending in `.ron` is a scene file; anything
-/// else is a built-in name.
-pub fn load_model(model: &str) -> Result<ModelSource> {
-    let path = Path::new(model);
-    if model.ends_with(".ron") || path.is_file() {
-        let scene = Scene::load(path)?;
-        let name = if scene.name.is_empty() {
-            path.file_stem()
-                .map_or_else(|| model.to_string(), |s| s.to_string_lossy().into_owned())
-        } else {
-            scene.name.clone()
-        };
-        return Ok(ModelSource {
-            name,
-            root: scene.root,
-        });
-    }
-    let root = crate::models::builtin(model)?;
-    Ok(ModelSource {
-        name: model.to_string(),
-        root,
-    })
+/// MODEL with its seed and parameters (`--params FILE`, then each `--param KEY=VALUE`), as
+/// the library resolves it ([`whorl::pipeline::ModelSpec::from_arg`]).
+pub fn model_spec(
+    model: &str,
+    seed: u64,
+    param_file: Option<&Path>,
+    params: &[String],
+) -> Result<ModelSpec> {
+    Ok(ModelSpec::from_arg(
+        model,
+        seed,
+        ModelParams {
+            file: param_file.map(Path::to_path_buf),
+            assignments: params.to_vec(),
+        },
+    )?)
 }
 
 /// Creates the parent folder of an output path if needed.
 pub fn ensure_parent(path: &Path) -> Result<()> {
-    if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(d)
-            .with_context(|| format!("cannot create the folder {}", d.display()))?;
-    }
-    Ok(())
+    Ok(whorl::pipeline::ensure_parent(path)?)
 }
 
 /// A rayon pool with `threads` workers (all cores when `None`).
@@ -131,10 +113,7 @@ pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 
 /// Peak resident memory of this process (Linux `VmHWM`), if known.
 pub fn peak_rss_bytes() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
+    whorl::pipeline::peak_rss_bytes()
 }
 
 /// Writes pretty JSON atomically.
@@ -142,7 +121,7 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     use std::io::Write;
     ensure_parent(path)?;
     let text = serde_json::to_string_pretty(value).context("cannot encode the report")?;
-    crate::io::write_atomic(path, |w| {
+    whorl::io::write_atomic(path, |w| {
         w.write_all(text.as_bytes())?;
         w.write_all(b"\n")
     })
@@ -152,45 +131,9 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
 /// An output path argument.
 pub type OutPath = PathBuf;
 
-/// The float level-set grid `name` of `file` (read from `path`), or, when the file has no
-/// grid of that name, its only level-set grid; one clear error otherwise.
-pub fn float_grid<'f>(
-    file: &'f crate::io::vdb::VdbFile,
-    path: &Path,
-    name: &str,
-) -> Result<(&'f crate::io::vdb::VdbGrid, &'f crate::grid::Grid<f32>)> {
-    use crate::io::vdb::{GridClass, GridData};
-    let grid = match file.grid(name) {
-        Some(g) => g,
-        None => {
-            let ls: Vec<_> = file
-                .grids
-                .iter()
-                .filter(|g| g.class == GridClass::LevelSet)
-                .collect();
-            match ls.as_slice() {
-                [g] => *g,
-                _ => anyhow::bail!(
-                    "{} has no grid named \"{name}\" (its grids: {}); choose one with --grid",
-                    path.display(),
-                    file.grids
-                        .iter()
-                        .map(|g| g.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            }
-        }
-    };
-    let GridData::Float(surface) = &grid.data else {
-        anyhow::bail!(
-            "the grid \"{}\" of {} holds {} values, not float distances",
-            grid.name,
-            path.display(),
-            grid.data.value_type()
-        );
-    };
-    Ok((grid, surface))
+/// Reads the level set of a `.vdb` file (the one rule of [`whorl::io::vdb::level_set_from_file`]).
+pub fn read_level_set(path: &Path, select: &Select) -> Result<LevelSetFile> {
+    Ok(whorl::io::vdb::read_level_set(path, select)?)
 }
 
 /// Parses `WIDTHxHEIGHT` with both sides within `min..=16384` (`example` goes in the error).

@@ -4,12 +4,12 @@ use anyhow::Result;
 
 /// Prints the list.
 pub fn run() -> Result<()> {
-    let w = crate::models::BUILTINS
+    let w = whorl::models::BUILTINS
         .iter()
         .map(|b| b.name.len())
         .max()
         .unwrap_or(0);
-    for b in crate::models::BUILTINS {
+    for b in whorl::models::BUILTINS {
         println!("{:w$}  {}", b.name, b.description);
     }
     Ok(())

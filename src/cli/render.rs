@@ -4,14 +4,13 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 
-use crate::blobtree::Model;
-use crate::grid::Grid;
-use crate::io::vdb::{GridClass, GridData, VdbFile, VdbGrid};
-use crate::level_set::{LevelSet, NarrowBandOptions, narrow_band};
-use crate::render::{Image, RenderGrids, RenderOptions, render_grids, turntable_views};
-use crate::sample::{DEFAULT_BAND, SampleOptions, sample};
+use whorl::io::vdb::{LevelSetFile, Select};
+use whorl::level_set::LevelSet;
+use whorl::pipeline::{BuildOptions, Resolution};
+use whorl::render::{Image, RenderGrids, RenderOptions, render_grids, turntable_views};
+use whorl::sample::DEFAULT_BAND;
 
 /// Options of `whorl render`.
 #[derive(clap::Args, Debug)]
@@ -97,7 +96,10 @@ fn run_in_pool(a: &Args) -> Result<()> {
     }
     let t0 = Instant::now();
     let source = if a.input.ends_with(".vdb") {
-        Source::File(Box::new(read_vdb(Path::new(&a.input))?))
+        Source::File(Box::new(super::read_level_set(
+            Path::new(&a.input),
+            &Select::default(),
+        )?))
     } else {
         Source::Model(Box::new(sample_model(
             &a.input,
@@ -107,7 +109,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
         )?))
     };
     let t_ls = t0.elapsed().as_secs_f64();
-    let grids = source.grids()?;
+    let grids = source.grids();
     if grids.inside_box().is_none() {
         bail!("{} has no surface to render", a.input);
     }
@@ -116,7 +118,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
         Some(k) => turntable_views(&grids, &opts, k),
         None => vec![opts],
     };
-    let mut stats = crate::render::TraceStats::default();
+    let mut stats = whorl::render::TraceStats::default();
     for (i, v) in views.iter().enumerate() {
         let img = render_grids(&grids, v)?;
         stats.add(&img.stats);
@@ -155,82 +157,44 @@ enum Source {
     /// Sampled from a model.
     Model(Box<LevelSet>),
     /// Read from a `.vdb` file.
-    File(Box<VdbFile>),
+    File(Box<LevelSetFile>),
 }
 
 impl Source {
-    /// The grids to render: the level set (for a file, the `surface` float grid, else the
-    /// first float grid of class level set) with the `color`, `part` and `thickness` grids
-    /// of the same transform when the file has them.
-    fn grids(&self) -> Result<RenderGrids<'_>> {
-        let f = match self {
-            Source::Model(ls) => return Ok(RenderGrids::level_set(ls)),
-            Source::File(f) => f,
-        };
-        fn float(g: &VdbGrid) -> Option<&Grid<f32>> {
-            match &g.data {
-                GridData::Float(x) => Some(x),
-                _ => None,
-            }
+    /// The grids to render: the level set with the file's `color`, `part` and `thickness`
+    /// grids of the same transform when it has them.
+    fn grids(&self) -> RenderGrids<'_> {
+        match self {
+            Source::Model(ls) => RenderGrids::level_set(ls),
+            Source::File(f) => RenderGrids {
+                surface: &f.level_set.surface,
+                transform: f.transform,
+                color: f.has_color.then_some(&f.level_set.color),
+                part: f.has_part.then_some(&f.level_set.part),
+                thickness: f.other_float("thickness"),
+            },
         }
-        let surface = f
-            .grids
-            .iter()
-            .find(|g| g.name == "surface" && float(g).is_some())
-            .or_else(|| f.grids.iter().find(|g| g.class == GridClass::LevelSet && float(g).is_some()))
-            .with_context(|| {
-                let names: Vec<String> = f.grids.iter().map(|g| format!("{} ({})", g.name, g.data.value_type())).collect();
-                format!(
-                    "the file has no level set to render (a float grid named 'surface' or of class 'level set'); its grids: {}",
-                    if names.is_empty() { "none".to_string() } else { names.join(", ") }
-                )
-            })?;
-        let transform = surface.transform.as_uniform().with_context(|| {
-            format!(
-                "the grid '{}' has a {} transform; the renderer needs a uniform scale and translation",
-                surface.name,
-                surface.transform.map_type()
-            )
-        })?;
-        let same = |g: &&VdbGrid| g.transform.as_uniform() == Some(transform);
-        let by_name = |name: &str| f.grids.iter().filter(same).find(|g| g.name == name);
-        Ok(RenderGrids {
-            surface: float(surface).expect("a float grid"),
-            transform,
-            color: by_name("color").and_then(|g| match &g.data {
-                GridData::Vec3(x) => Some(x),
-                _ => None,
-            }),
-            part: by_name("part").and_then(|g| match &g.data {
-                GridData::Int(x) => Some(x),
-                _ => None,
-            }),
-            thickness: by_name("thickness").and_then(float),
-        })
     }
 }
 
-/// Reads a `.vdb` file.
-fn read_vdb(path: &Path) -> Result<VdbFile> {
-    crate::io::vdb::read(path).with_context(|| format!("cannot read {}", path.display()))
-}
-
-/// Samples a model (built-in name or scene) into a level set.
+/// Builds a model (built-in name or scene, seed 1, default parameters) into a level set by
+/// the library's one path ([`whorl::pipeline::build`]): a contact pair comes out fitted.
 pub(super) fn sample_model(
     model: &str,
     res: u32,
     voxel_size: Option<f64>,
     band: f64,
 ) -> Result<LevelSet> {
-    let src = super::load_model(model)?;
-    let m =
-        Model::compile(&src.root).with_context(|| format!("cannot compile the model {model}"))?;
-    let opts = match voxel_size {
-        Some(h) => SampleOptions::new(h, band)?,
-        None => SampleOptions::for_resolution(&m, res, band)?,
+    let spec = super::model_spec(model, 1, None, &[])?;
+    let opts = BuildOptions {
+        resolution: match voxel_size {
+            Some(h) => Resolution::VoxelSize(h),
+            None => Resolution::Voxels(res),
+        },
+        band,
+        ..BuildOptions::default()
     };
-    let s = sample(&m, &opts).with_context(|| format!("cannot sample the model {model}"))?;
-    Ok(narrow_band(s, &NarrowBandOptions::default()))
+    Ok(whorl::pipeline::build(&spec, &opts)?.into_level_set())
 }
 
 /// Writes the PNG and, if asked, the EXR of an image.

@@ -4,7 +4,7 @@ use std::io::Write;
 
 use anyhow::{Context, Result};
 
-use crate::blobtree::scene::Scene;
+use whorl::blobtree::scene::Scene;
 
 /// Options of `whorl scene`.
 #[derive(clap::Args, Debug)]
@@ -18,14 +18,11 @@ pub struct Args {
 
 /// Writes the scene.
 pub fn run(a: Args) -> Result<()> {
-    let m = super::load_model(&a.model)?;
-    let scene = Scene {
-        name: m.name,
-        root: m.root,
-    };
+    let (name, root) = super::model_spec(&a.model, 1, None, &[])?.tree()?;
+    let scene = Scene { name, root };
     let text = scene.to_ron();
     super::ensure_parent(&a.output)?;
-    crate::io::write_atomic(&a.output, |w| w.write_all(text.as_bytes()))
+    whorl::io::write_atomic(&a.output, |w| w.write_all(text.as_bytes()))
         .with_context(|| format!("cannot write {}", a.output.display()))?;
     eprintln!(
         "wrote {} ({} nodes)",

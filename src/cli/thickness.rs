@@ -7,21 +7,22 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use glam::{DVec3, IVec3, Vec3};
+use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::grid::{Grid, Transform};
-use crate::io::vdb::{
-    self, GridClass, GridDataRef, MetaValue, VdbGridRef, VdbTransform, WriteOptions,
+use whorl::grid::Transform;
+use whorl::io::vdb::{
+    self, GridClass, GridDataRef, MetaValue, Select, VdbGridRef, VdbTransform, WriteOptions,
 };
-use crate::level_set::LevelSet;
-use crate::level_set::thickness::histogram::Image as Plot;
-use crate::level_set::thickness::{
-    HistogramStyle, Measure, Report, ReportOptions, Thickness, ThicknessOptions, report, thickness,
-    write_histogram_png,
+use whorl::level_set::LevelSet;
+use whorl::level_set::thickness::{
+    Report, ReportOptions, Thickness, ThicknessOptions, report, thickness,
 };
-use crate::sample::DEFAULT_BAND;
+use whorl::render::chart::{
+    ColorScale, HistogramStyle, legend, lin, surface_colors, write_histogram_png,
+};
+use whorl::sample::DEFAULT_BAND;
 
 /// Options of `whorl thickness`.
 #[derive(clap::Args, Debug)]
@@ -37,9 +38,10 @@ pub struct Args {
     /// For a model: half width of the narrow band, in voxels.
     #[arg(long, default_value_t = DEFAULT_BAND)]
     pub band: f64,
-    /// For a .vdb: the level-set grid to measure.
-    #[arg(long, default_value = "surface")]
-    pub grid: String,
+    /// For a .vdb: the level-set grid to measure (default: `surface`, else the file's first
+    /// level-set grid).
+    #[arg(long)]
+    pub grid: Option<String>,
     /// Write a .vdb with the `surface` level set and the `thickness` grid (and, for a
     /// model, `color` and `part`).
     #[arg(short, long)]
@@ -124,10 +126,15 @@ struct Input {
 fn load(a: &Args) -> Result<Input> {
     if a.input.ends_with(".vdb") {
         let path = Path::new(&a.input);
-        let ls = read_level_set(path, &a.grid)?;
+        // The measure needs the distance only; the output file holds no attributes.
+        let select = Select {
+            grid: a.grid.clone(),
+            attributes: false,
+        };
+        let f = super::read_level_set(path, &select)?;
         return Ok(Input {
-            transform: ls.1,
-            ls: ls.0,
+            transform: f.transform,
+            ls: f.level_set,
             attributes: false,
         });
     }
@@ -138,39 +145,6 @@ fn load(a: &Args) -> Result<Input> {
         transform: Transform::new(h, DVec3::ZERO),
         attributes: true,
     })
-}
-
-/// Reads a level set from a `.vdb` file: the float grid `name` (or, when the file has no
-/// grid of that name, its only level-set grid), with a uniform transform.
-pub fn read_level_set(path: &Path, name: &str) -> Result<(LevelSet, Transform)> {
-    let file =
-        vdb::read(path).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
-    let (grid, surface) = super::float_grid(&file, path, name)?;
-    let t = grid.transform.as_uniform().with_context(|| {
-        format!(
-            "the grid \"{}\" of {} has a non-uniform transform ({}); thickness needs cubic voxels",
-            grid.name,
-            path.display(),
-            grid.transform.map_type()
-        )
-    })?;
-    let bg = surface.background();
-    if !(bg.is_finite() && bg > 0.0) {
-        bail!(
-            "the grid \"{}\" of {} is not a level set: its background is {bg} (expected the band's half width, > 0)",
-            grid.name,
-            path.display()
-        );
-    }
-    let h = t.voxel_size;
-    let ls = LevelSet {
-        color: surface.topology_copy([0.0f32; 3]),
-        part: surface.topology_copy(0i32),
-        surface: surface.clone(),
-        voxel_size: h,
-        band: bg as f64 / h,
-    };
-    Ok((ls, t))
 }
 
 fn measure(a: &Args) -> Result<()> {
@@ -223,14 +197,14 @@ fn measure(a: &Args) -> Result<()> {
     let scale = ColorScale::of(&rep);
     if let Some(p) = &a.mesh {
         super::ensure_parent(p)?;
-        let mut mesh = crate::mesh::extract(&ls.surface, ls.voxel_size, &Default::default());
+        let mut mesh = whorl::mesh::extract(&ls.surface, ls.voxel_size, &Default::default());
         mesh.colors = mesh
             .positions
             .par_iter()
             .map(|q| scale.color(th.at_world(DVec3::from(q.map(|v| v as f64)))))
             .collect();
         mesh.translate(input.transform.origin.to_array());
-        crate::mesh::write(&mesh, p)?;
+        whorl::mesh::write(&mesh, p)?;
         outputs.push(p.display().to_string());
     }
     if let Some(p) = &a.preview {
@@ -334,93 +308,8 @@ fn write_vdb(path: &Path, input: &Input, th: &Thickness) -> Result<()> {
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
 }
 
-/// The colour scale of the pictures: thin red, through yellow and green, to thick blue;
-/// saturated places purple.
-#[derive(Clone, Copy, Debug)]
-struct ColorScale {
-    lo: f64,
-    hi: f64,
-}
-
-/// sRGB control points of the scale, thin to thick.
-const STOPS: [[f32; 3]; 5] = [
-    [0.80, 0.10, 0.10],
-    [0.96, 0.55, 0.12],
-    [0.96, 0.88, 0.30],
-    [0.35, 0.75, 0.55],
-    [0.15, 0.35, 0.80],
-];
-/// sRGB colour of saturated places.
-const SATURATED: [f32; 3] = [0.55, 0.30, 0.65];
-/// sRGB colour where no thickness was found.
-const NONE: [f32; 3] = [0.6, 0.6, 0.6];
-
-fn lin(c: [f32; 3]) -> [f32; 3] {
-    c.map(crate::render::shade::srgb_to_linear)
-}
-
-impl ColorScale {
-    /// From the surface map's range (the interior's if the surface has none).
-    fn of(r: &Report) -> ColorScale {
-        let lo = r.surface.min.or(r.min).unwrap_or(0.0);
-        let hi = r.surface.max.or(r.max).unwrap_or(1.0).max(1e-12);
-        // At least half the maximum wide, so that a nearly uniform wall does not show its
-        // round-off as colours.
-        let lo = lo.min(hi * 0.5).max(0.0);
-        ColorScale { lo, hi }
-    }
-
-    /// sRGB colour at fraction `f` in [0, 1] of the scale.
-    fn srgb_at(f: f64) -> [f32; 3] {
-        let x = f.clamp(0.0, 1.0) as f32 * (STOPS.len() - 1) as f32;
-        let i = (x.floor() as usize).min(STOPS.len() - 2);
-        let u = x - i as f32;
-        let (a, b) = (STOPS[i], STOPS[i + 1]);
-        [
-            a[0] + (b[0] - a[0]) * u,
-            a[1] + (b[1] - a[1]) * u,
-            a[2] + (b[2] - a[2]) * u,
-        ]
-    }
-
-    /// Linear RGB colour of a measure.
-    fn color(&self, m: Option<Measure>) -> [f32; 3] {
-        lin(match m {
-            Some(Measure::Value(v)) => Self::srgb_at((v as f64 - self.lo) / (self.hi - self.lo)),
-            Some(Measure::Saturated(_)) => SATURATED,
-            None => NONE,
-        })
-    }
-}
-
-/// Colours at the surface's active voxels: the thickness half a voxel inside the surface,
-/// along the normal.
-fn surface_colors(ls: &LevelSet, th: &Thickness, scale: &ColorScale) -> Grid<[f32; 3]> {
-    let mut colors = ls.surface.topology_copy([0.0f32; 3]);
-    let inv_h = (1.0 / ls.voxel_size) as f32;
-    let surface = &ls.surface;
-    colors.par_leaves_mut().enumerate().for_each_init(
-        || surface.accessor(),
-        |acc, (li, mut leaf)| {
-            let src = surface.leaf(li);
-            for o in src.value_mask().iter_ones() {
-                let p = src.coord_of(o);
-                let g = Vec3::new(
-                    acc.get(p + IVec3::X) - acc.get(p - IVec3::X),
-                    acc.get(p + IVec3::Y) - acc.get(p - IVec3::Y),
-                    acc.get(p + IVec3::Z) - acc.get(p - IVec3::Z),
-                )
-                .normalize_or_zero();
-                let q = p.as_vec3() - g * (src.get(o) * inv_h + 0.5);
-                leaf.set_value(o, scale.color(th.at_index(q)));
-            }
-        },
-    );
-    colors
-}
-
 fn preview(a: &Args, input: &Input, th: &Thickness, scale: &ColorScale, path: &Path) -> Result<()> {
-    use crate::render::{RenderGrids, RenderOptions, render_grids};
+    use whorl::render::{RenderGrids, RenderOptions, render_grids};
     let colors = surface_colors(&input.ls, th, scale);
     let grids = RenderGrids {
         surface: &input.ls.surface,
@@ -451,50 +340,4 @@ fn preview(a: &Args, input: &Input, th: &Thickness, scale: &ColorScale, path: &P
     }
     img.write_png(path)?;
     Ok(())
-}
-
-/// The colour-scale legend: a vertical bar, thick at the top, with 5 labelled ticks in world
-/// units, and the saturated swatch when a limit was set.
-fn legend(scale: &ColorScale, saturation: Option<f32>, image_height: u32) -> Plot {
-    let s = if image_height >= 600 { 2 } else { 1 };
-    let bar_h = (image_height as i32 / 2).max(80);
-    let (w, h) = (
-        70 * s + 40,
-        bar_h + 40 * s + if saturation.is_some() { 20 * s } else { 0 },
-    );
-    let mut img = Plot::blank(w as u32, h as u32, [255, 255, 255]);
-    let black = [20, 20, 20];
-    img.draw_text(6, 4, "THICKNESS", s, black);
-    let (bx, by, bw) = (8, 14 * s, 14 * s);
-    for y in 0..bar_h {
-        let f = 1.0 - y as f64 / (bar_h - 1) as f64;
-        let c = ColorScale::srgb_at(f).map(|v| (v * 255.0).round() as u8);
-        img.fill_rect(bx, by + y, bx + bw, by + y, c);
-    }
-    let step = crate::level_set::thickness::report::nice_step((scale.hi - scale.lo) / 50.0);
-    for k in 0..5 {
-        let f = k as f64 / 4.0;
-        let v = scale.lo + f * (scale.hi - scale.lo);
-        let y = by + ((1.0 - f) * (bar_h - 1) as f64).round() as i32;
-        img.fill_rect(bx + bw, y, bx + bw + 4 * s, y + s - 1, black);
-        let decimals = if step >= 1.0 {
-            0
-        } else {
-            (-step.log10().floor()) as usize
-        };
-        img.draw_text(
-            bx + bw + 6 * s,
-            y - 3 * s,
-            &format!("{v:.decimals$}"),
-            s,
-            black,
-        );
-    }
-    if let Some(b) = saturation {
-        let y = by + bar_h + 8 * s;
-        let c = SATURATED.map(|v| (v * 255.0).round() as u8);
-        img.fill_rect(bx, y, bx + bw, y + 8 * s, c);
-        img.draw_text(bx + bw + 6 * s, y, &format!(">= {b:.4}"), s, black);
-    }
-    img
 }

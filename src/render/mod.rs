@@ -55,6 +55,7 @@
 //! ```
 
 pub mod camera;
+pub mod chart;
 pub mod image;
 pub mod shade;
 pub mod trace;

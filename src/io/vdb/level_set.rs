@@ -7,8 +7,8 @@ use super::{
     GridClass, GridData, GridDataRef, VdbError, VdbGrid, VdbGridRef, VdbTransform, WriteOptions,
     write_refs,
 };
+use crate::grid::LevelSet;
 use crate::grid::{Grid, TileLevel};
-use crate::level_set::LevelSet;
 
 /// The name of the fog volume grid.
 pub const FOG_NAME: &str = "density";
@@ -238,4 +238,298 @@ impl Drop for TiledWriter {
             let _ = std::fs::remove_file(p);
         }
     }
+}
+
+/// Writes named grids, all with the uniform transform `t`, atomically.
+pub fn write_grids(
+    path: &Path,
+    t: crate::grid::Transform,
+    grids: &[(&str, GridClass, GridDataRef<'_>)],
+    opts: &WriteOptions,
+) -> Result<(), VdbError> {
+    let refs: Vec<VdbGridRef<'_>> = grids
+        .iter()
+        .map(|&(name, class, data)| VdbGridRef {
+            name,
+            class,
+            transform: VdbTransform::Uniform(t),
+            data,
+            metadata: &[],
+        })
+        .collect();
+    write_refs(path, &refs, opts)
+}
+
+/// Which grid of a file is the surface, and whether to read its attributes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Select {
+    /// The float grid to read as the surface. `None`: the float grid named `surface`, else
+    /// the first float grid of class level set, else the file's only float grid.
+    pub grid: Option<String>,
+    /// Read the `color` (vec3s) and `part` (int32) grids of the surface's transform when the
+    /// file has them (default on).
+    pub attributes: bool,
+}
+
+impl Default for Select {
+    fn default() -> Select {
+        Select {
+            grid: None,
+            attributes: true,
+        }
+    }
+}
+
+impl Select {
+    /// The grid named `name` (an error when the file has none of that name).
+    pub fn grid(name: &str) -> Select {
+        Select {
+            grid: Some(name.to_string()),
+            ..Select::default()
+        }
+    }
+}
+
+/// A level set read from a file.
+#[derive(Debug)]
+pub struct LevelSetFile {
+    /// The level set. Attribute grids the file does not have (or that were not asked for)
+    /// are zero on the surface's topology.
+    pub level_set: LevelSet,
+    /// The surface grid's index-to-world map.
+    pub transform: crate::grid::Transform,
+    /// The surface grid's name.
+    pub grid: String,
+    /// Whether `color` was read from the file.
+    pub has_color: bool,
+    /// Whether `part` was read from the file.
+    pub has_part: bool,
+    /// The file's other grids (moved out, not copied), in file order.
+    pub others: Vec<VdbGrid>,
+}
+
+impl LevelSetFile {
+    /// The float grid `name` among the other grids, on the surface's lattice.
+    pub fn other_float(&self, name: &str) -> Option<&Grid<f32>> {
+        self.others.iter().find_map(|g| match &g.data {
+            GridData::Float(x)
+                if g.name == name && g.transform.as_uniform() == Some(self.transform) =>
+            {
+                Some(x)
+            }
+            _ => None,
+        })
+    }
+}
+
+/// Why a file holds no usable level set.
+#[derive(Debug, thiserror::Error)]
+pub enum LevelSetReadError {
+    /// The file could not be read.
+    #[error("cannot read {path}")]
+    Read {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: VdbError,
+    },
+    /// No grid is the surface.
+    #[error(
+        "{path} has no level set (a float grid named 'surface' or of class 'level set'); its grids: {grids}"
+    )]
+    NoLevelSet {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Its grids, with value types and classes.
+        grids: String,
+    },
+    /// The grid asked for is not there.
+    #[error("{path} has no grid named \"{name}\" (its grids: {grids})")]
+    NoSuchGrid {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The name asked for.
+        name: String,
+        /// Its grids.
+        grids: String,
+    },
+    /// The grid asked for does not hold floats.
+    #[error("the grid \"{name}\" of {path} holds {value_type} values, not float distances")]
+    NotFloat {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The grid.
+        name: String,
+        /// Its value type.
+        value_type: String,
+    },
+    /// The transform is not a uniform scale and translation.
+    #[error(
+        "the grid \"{name}\" of {path} has a non-uniform transform ({map}); a level set needs cubic voxels"
+    )]
+    NonUniform {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The grid.
+        name: String,
+        /// The map type.
+        map: String,
+    },
+    /// The background is not a positive band half width.
+    #[error(
+        "the grid \"{name}\" of {path} is not a level set: its background is {background} (expected the band's half width, > 0)"
+    )]
+    Background {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The grid.
+        name: String,
+        /// The background found.
+        background: f32,
+    },
+}
+
+/// Reads the level set of the `.vdb` file `path`: the inverse of [`write_level_set`] (see
+/// [`level_set_from_file`] for the rule).
+pub fn read_level_set(path: &Path, select: &Select) -> Result<LevelSetFile, LevelSetReadError> {
+    let file = super::read(path).map_err(|source| LevelSetReadError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    level_set_from_file(file, path, select)
+}
+
+/// The level set of a file already read (`path` names it in errors), its grids moved out.
+///
+/// The one rule: the surface is the float grid [`Select::grid`] names, or by default the
+/// float grid named `surface`, else the first float grid of class level set, else the only
+/// float grid. Its transform must be a uniform scale and translation and its background
+/// positive (the band half width, band = background / h). The attributes are the grids named
+/// `color` (vec3s) and `part` (int32) with the surface's transform.
+pub fn level_set_from_file(
+    mut file: super::VdbFile,
+    path: &Path,
+    select: &Select,
+) -> Result<LevelSetFile, LevelSetReadError> {
+    let list = |with_class: bool| {
+        let names: Vec<String> = file
+            .grids
+            .iter()
+            .map(|g| {
+                if with_class {
+                    format!("'{}' ({}, {})", g.name, g.data.value_type(), g.class)
+                } else {
+                    g.name.clone()
+                }
+            })
+            .collect();
+        if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        }
+    };
+    let is_float = |g: &VdbGrid| matches!(g.data, GridData::Float(_));
+    let index = match &select.grid {
+        Some(name) => {
+            let i = file
+                .grids
+                .iter()
+                .position(|g| &g.name == name)
+                .ok_or_else(|| LevelSetReadError::NoSuchGrid {
+                    path: path.to_path_buf(),
+                    name: name.clone(),
+                    grids: list(false),
+                })?;
+            if !is_float(&file.grids[i]) {
+                return Err(LevelSetReadError::NotFloat {
+                    path: path.to_path_buf(),
+                    name: name.clone(),
+                    value_type: file.grids[i].data.value_type().to_string(),
+                });
+            }
+            i
+        }
+        None => {
+            let floats: Vec<usize> = (0..file.grids.len())
+                .filter(|&i| is_float(&file.grids[i]))
+                .collect();
+            floats
+                .iter()
+                .copied()
+                .find(|&i| file.grids[i].name == "surface")
+                .or_else(|| {
+                    floats
+                        .iter()
+                        .copied()
+                        .find(|&i| file.grids[i].class == GridClass::LevelSet)
+                })
+                .or_else(|| (floats.len() == 1).then(|| floats[0]))
+                .ok_or_else(|| LevelSetReadError::NoLevelSet {
+                    path: path.to_path_buf(),
+                    grids: list(true),
+                })?
+        }
+    };
+    let g = file.grids.remove(index);
+    let name = g.name.clone();
+    let t = g
+        .transform
+        .as_uniform()
+        .ok_or_else(|| LevelSetReadError::NonUniform {
+            path: path.to_path_buf(),
+            name: name.clone(),
+            map: g.transform.map_type().to_string(),
+        })?;
+    let GridData::Float(surface) = g.data else {
+        unreachable!("the surface is a float grid")
+    };
+    let bg = surface.background();
+    if !(bg.is_finite() && bg > 0.0) {
+        return Err(LevelSetReadError::Background {
+            path: path.to_path_buf(),
+            name,
+            background: bg,
+        });
+    }
+    let take = |grids: &mut Vec<VdbGrid>, want: &str| -> Option<GridData> {
+        if !select.attributes {
+            return None;
+        }
+        let i = grids.iter().position(|g| {
+            g.name == want
+                && g.transform.as_uniform() == Some(t)
+                && matches!(
+                    (&g.data, want),
+                    (GridData::Vec3(_), "color") | (GridData::Int(_), "part")
+                )
+        })?;
+        Some(grids.remove(i).data)
+    };
+    let color = match take(&mut file.grids, "color") {
+        Some(GridData::Vec3(c)) => Some(c),
+        _ => None,
+    };
+    let part = match take(&mut file.grids, "part") {
+        Some(GridData::Int(p)) => Some(p),
+        _ => None,
+    };
+    let (has_color, has_part) = (color.is_some(), part.is_some());
+    let h = t.voxel_size;
+    let level_set = LevelSet {
+        color: color.unwrap_or_else(|| surface.topology_copy([0.0f32; 3])),
+        part: part.unwrap_or_else(|| surface.topology_copy(0i32)),
+        surface,
+        voxel_size: h,
+        band: bg as f64 / h,
+    };
+    Ok(LevelSetFile {
+        level_set,
+        transform: t,
+        grid: name,
+        has_color,
+        has_part,
+        others: file.grids,
+    })
 }

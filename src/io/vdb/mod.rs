@@ -48,7 +48,8 @@ use std::path::Path;
 use crate::grid::Grid;
 
 pub use level_set::{
-    FOG_NAME, TiledWriter, density_from_level_set, level_set_grids, write_level_set,
+    FOG_NAME, LevelSetFile, LevelSetReadError, Select, TiledWriter, density_from_level_set,
+    level_set_from_file, level_set_grids, read_level_set, write_grids, write_level_set,
 };
 pub use meta::MetaValue;
 pub use read::{read, read_bytes};

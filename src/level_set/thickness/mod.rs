@@ -41,7 +41,6 @@
 
 #![warn(missing_docs)]
 
-pub mod histogram;
 mod interior;
 mod paint;
 pub mod report;
@@ -56,7 +55,6 @@ use serde::Serialize;
 use crate::grid::{Accessor, Grid, LEAF_SIZE, TileLevel};
 use crate::level_set::LevelSet;
 
-pub use histogram::{HistogramStyle, draw_histogram, write_histogram_png};
 pub use report::{Report, ReportOptions, ThinRegion, report};
 
 /// Options of [`thickness`].

@@ -13,7 +13,7 @@
 //!
 //! **Layering.** Models do not sample or touch grids: this module builds the two trees and
 //! says how they meet ([`ContactPair`]); the contact itself is applied on the grid by the
-//! build pipeline (`whorl build anemone`, [`crate::cli::build_contact`]), which samples both
+//! build pipeline (`whorl build anemone`, [`crate::pipeline::pair`]), which samples both
 //! trees on one lattice and calls `grid::ops::contact` with the rock rigid, so that only the
 //! anemone's base deforms and conforms to the rock. [`crate::models::builtin`]`("anemone")`
 //! alone (for `whorl render anemone`, `whorl scene anemone`) is the union of the two trees

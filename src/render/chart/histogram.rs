@@ -6,7 +6,7 @@
 use std::io;
 use std::path::Path;
 
-use super::report::{Report, nice_step};
+use crate::level_set::thickness::report::{Report, nice_step};
 
 /// Look of the plot.
 #[derive(Clone, Debug, PartialEq)]
