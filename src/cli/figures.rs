@@ -1,9 +1,9 @@
 //! `whorl figures --out DIR`: the chapter's figures, one PNG per figure, its panels (the
 //! stages the chapter shows left to right) side by side, each labelled (a), (b), … with a
 //! short note, and the figure's number and caption drawn under them
-//! ([`crate::render::text`], a built-in bitmap font).
+//! ([`whorl::render::text`], a built-in bitmap font).
 //!
-//! Each panel is a model set-up of [`crate::models::murex::figure_models_with`] (or any
+//! Each panel is a model set-up of [`whorl::models::murex::figure_models_with`] (or any
 //! built-in model, by name), sampled at `--res` (× the figure's `scale`), and all panels of
 //! a figure are rendered with **one camera** framing the union of their surfaces, so growth
 //! and scale read from panel to panel. Figure 10.1's panel is the contact pair `anemone`,
@@ -18,15 +18,16 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use crate::blobtree::{Model, Node, Texture, shell_textures};
-use crate::grid::LevelSet;
-use crate::level_set::{NarrowBandOptions, narrow_band};
-use crate::render::shade::{linear_to_srgb, shoulder};
-use crate::render::text::{draw_text, line_height, text_width};
-use crate::render::{Frame, RenderGrids, RenderOptions, render_grids_framed};
-use crate::render::section::{Plane, section};
+use whorl::blobtree::{Model, Node, Texture, shell_textures};
+use whorl::grid::LevelSet;
+use whorl::level_set::{NarrowBandOptions, narrow_band};
+use whorl::color::linear_to_srgb;
+use whorl::render::shade::shoulder;
+use whorl::render::text::{draw_text, line_height, text_width};
+use whorl::render::{Frame, RenderGrids, RenderOptions, render_grids_framed};
+use whorl::render::section::{Plane, section};
 use glam::DVec3;
-use crate::sample::{DEFAULT_BAND, SampleOptions, SubLeaf, sample};
+use whorl::sample::{DEFAULT_BAND, SampleOptions, SubLeaf, sample};
 
 /// Options of `whorl figures`.
 #[derive(clap::Args, Debug)]
@@ -109,7 +110,7 @@ pub const FIGURES: &[Figure] = &[
     Figure {
         id: "10.2",
         caption: "One half of a longitudinal cross-section of the hollow shell: the wall coils around the columella.",
-        panels: &[crate::models::murex::SECTION_PANEL],
+        panels: &[whorl::models::murex::SECTION_PANEL],
         labels: &[""],
         aspect: 1.5,
         view: (0.0, 0.0),
@@ -348,8 +349,12 @@ fn run_in_pool(a: &Args) -> Result<()> {
         );
     }
     let figures = select(&a.only)?;
-    let params = super::build::murex_params(a.param_file.as_deref(), &a.params)?;
-    let setups = crate::models::murex::figure_models_with(&params, a.seed);
+    let params = whorl::pipeline::ModelParams {
+        file: a.param_file.clone(),
+        assignments: a.params.clone(),
+    }
+    .murex()?;
+    let setups = whorl::models::murex::figure_models_with(&params, a.seed);
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create the folder {}", a.out.display()))?;
     let mut written = Vec::new();
@@ -357,7 +362,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
         let t0 = Instant::now();
         let pic = figure_picture(f, a, &setups)?;
         let path = a.out.join(format!("fig-{}.png", f.id));
-        crate::render::image::write_srgb8_png(&path, pic.width, pic.height, &pic.rgb)?;
+        whorl::render::image::write_srgb8_png(&path, pic.width, pic.height, &pic.rgb)?;
         eprintln!(
             "{}: figure {}, {} panel(s), {}x{} px, res {}, ao {}, samples {}, {:.2} s",
             path.display(),
@@ -380,7 +385,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("cannot create the folder {}", dir.display()))?;
         }
-        crate::render::image::write_srgb8_png(path, sheet.width, sheet.height, &sheet.rgb)?;
+        whorl::render::image::write_srgb8_png(path, sheet.width, sheet.height, &sheet.rgb)?;
         eprintln!(
             "{}: contact sheet of {} figure(s), {}x{} px",
             path.display(),
@@ -473,7 +478,7 @@ fn render_panels(
         .zip(f.panels)
         .map(|(ls, name)| {
             let grids = RenderGrids::level_set(ls);
-            let img = if *name == crate::models::murex::SECTION_PANEL {
+            let img = if *name == whorl::models::murex::SECTION_PANEL {
                 let cut = section(&grids, &fig_10_2_planes());
                 let cut_grids = RenderGrids {
                     surface: &cut,
@@ -510,8 +515,8 @@ fn fig_10_2_planes() -> [Plane; 2] {
 }
 
 fn panel_level_set(setups: &[(String, Node)], name: &str, res: u32, seed: u64) -> Result<LevelSet> {
-    if let Some(pair) = crate::models::contact_pair(name, seed) {
-        use super::build_contact::{Resolution, sample_pair};
+    if let Some(pair) = whorl::models::contact_pair(name, seed) {
+        use whorl::pipeline::{Resolution, sample_pair};
         let b = sample_pair(
             &pair,
             Resolution::Voxels(res),
@@ -536,7 +541,7 @@ fn panel_model(setups: &[(String, Node)], name: &str) -> Result<Node> {
     if let Some((_, n)) = setups.iter().find(|(n, _)| n == name) {
         return Ok(n.clone());
     }
-    crate::models::builtin(name).with_context(|| {
+    whorl::models::builtin(name).with_context(|| {
         format!("the figure panel '{name}' is neither a figure set-up nor a built-in model")
     })
 }
@@ -678,11 +683,11 @@ mod tests {
 
     #[test]
     fn every_panel_is_a_set_up_and_ids_select() {
-        let setups = crate::models::murex::figure_models();
+        let setups = whorl::models::murex::figure_models();
         for f in FIGURES {
             assert_eq!(f.labels.len(), f.panels.len(), "{}", f.id);
             for p in f.panels {
-                let pair = crate::models::contact_pair(p, 1).is_some();
+                let pair = whorl::models::contact_pair(p, 1).is_some();
                 let swatch = texture_for(p).is_ok();
                 assert!(pair || swatch || panel_model(&setups, p).is_ok(), "{p}");
             }

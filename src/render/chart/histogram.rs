@@ -3,11 +3,11 @@
 //! line and the saturated count as a note. Drawn into an RGB buffer with a built-in 5×7
 //! bitmap font and written as PNG (atomically).
 
+use crate::color::{PngStyle, encode_rgb8_png};
 use std::io;
 use std::path::Path;
 
-use super::report::{Report, nice_step};
-use crate::color::{PngStyle, encode_rgb8_png};
+use crate::level_set::thickness::report::{Report, nice_step};
 
 /// Look of the plot.
 #[derive(Clone, Debug, PartialEq)]
