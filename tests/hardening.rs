@@ -575,3 +575,73 @@ fn info_escapes_control_bytes_and_fails_on_unknown_grid_types() {
 fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
     hay.windows(needle.len()).position(|w| w == needle)
 }
+
+// ---- 2: far from the origin, tiny voxels ----------------------------------------------
+
+/// One point primitive of radius 0.4 centred at (0, `y`, 0).
+fn point_scene(dir: &Path, name: &str, y: f64) -> PathBuf {
+    let p = dir.join(name);
+    let text = format!(
+        "Scene(name: \"dot\", root: Primitive(skeleton: Point(center: (0.0, {y:?}, 0.0)), radius: 0.4))"
+    );
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn active_voxels(report: &Path) -> u64 {
+    let text = std::fs::read_to_string(report).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    fn find(v: &serde_json::Value) -> Option<u64> {
+        match v {
+            serde_json::Value::Object(m) => m
+                .get("active_voxels")
+                .and_then(|x| x.as_u64())
+                .or_else(|| m.values().find_map(find)),
+            _ => None,
+        }
+    }
+    find(&v).expect("active_voxels in the report")
+}
+
+#[test]
+fn far_models_build_as_at_the_origin_and_tiny_voxels_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 1e5 and the voxel size 1/32 are both exact in f32, and 1e5 is a whole number of voxels:
+    // the two lattices hold the same sphere at the same offsets, so the same active voxels.
+    let mut counts = Vec::new();
+    for (name, y) in [("near", 0.0), ("far", 1e5)] {
+        let scene = point_scene(d, &format!("{name}.ron"), y);
+        let out = d.join(format!("{name}.vdb"));
+        let rep = d.join(format!("{name}.json"));
+        watched(
+            60,
+            &[
+                "build",
+                s(&scene),
+                "--voxel-size",
+                "0.03125",
+                "-o",
+                s(&out),
+                "--report",
+                s(&rep),
+            ],
+        )
+        .assert_ok();
+        counts.push(active_voxels(&rep));
+        // The resolution path (which looks for the surface's box) used to abort here.
+        let out = d.join(format!("{name}-res.vdb"));
+        watched(60, &["build", s(&scene), "--res", "32", "-o", s(&out)]).assert_ok();
+    }
+    assert_eq!(counts[0], counts[1], "active voxels at y = 0 and y = 1e5");
+    assert!(counts[0] > 0);
+    let before = files_in(d);
+    let out = d.join("tiny.vdb");
+    let run = watched(
+        60,
+        &["build", "sphere", "--voxel-size", "1e-7", "-o", s(&out)],
+    );
+    run.assert_refused("voxels along the model's longest side");
+    assert!(run.stderr().contains("active voxels"), "{}", run.stderr());
+    assert_eq!(files_in(d), before, "a refused build leaves nothing");
+}

@@ -133,7 +133,24 @@ impl SampleOptions {
 }
 
 /// A box holding the model's surface, exceeding it by at most `tol` per side.
+/// A `tol` finer than 1/8 voxel at [`MAX_VOXELS_PER_SIDE`] voxels along the model is refused
+/// before the search (whose work grows as size / `tol`), saying how big the build would be.
 pub fn model_box(model: &Model, tol: f32) -> Result<Aabb, SampleError> {
+    let s = model.support();
+    let coarse_tol = (s.max - s.min).max_element() / 256.0;
+    if tol < coarse_tol {
+        let c = surface_box(model, coarse_tol).ok_or(SampleError::EmptySurface)?;
+        let e = (c.max - c.min).as_dvec3() / (8.0 * tol as f64);
+        let side = e.max_element();
+        if side > MAX_VOXELS_PER_SIDE as f64 {
+            return Err(SampleError::BadOption(format!(
+                "the voxel size {:.3e} gives {side:.3e} voxels along the model's longest side ({:.3e}), over the limit of {MAX_VOXELS_PER_SIDE}: its surface would need about {:.1e} active voxels",
+                8.0 * tol,
+                side * 8.0 * tol as f64,
+                2.0 * (e.x * e.y + e.y * e.z + e.z * e.x),
+            )));
+        }
+    }
     surface_box(model, tol).ok_or(SampleError::EmptySurface)
 }
 
@@ -159,6 +176,9 @@ pub fn sample(model: &Model, opts: &SampleOptions) -> Result<Sampled, SampleErro
     Ok(plan(model, opts)?.sample_all(model))
 }
 
+/// The most voxels along the model's box's longest side (the largest `--res`).
+pub const MAX_VOXELS_PER_SIDE: u32 = 1 << 20;
+
 /// The serial (coarse) phase of [`sample`], done once: the straddling 128³ cells with their
 /// pruned programs and the coarse inside tiles. [`Plan::sample_all`] finishes it as
 /// [`sample`] does; [`Plan::sample_tile`] samples only some of the cells (tiled builds).
@@ -173,6 +193,16 @@ pub struct Plan {
 pub fn plan(model: &Model, opts: &SampleOptions) -> Result<Plan, SampleError> {
     let h = opts.voxel_size;
     let b = model_box(model, h as f32)?;
+    // Refuse before allocating: more voxels along the box than `--res` allows.
+    let side = (b.max - b.min).max_element() as f64 / h;
+    if side > MAX_VOXELS_PER_SIDE as f64 {
+        let e = (b.max - b.min).as_dvec3() / h;
+        return Err(SampleError::BadOption(format!(
+            "the voxel size {h} gives {side:.3e} voxels along the model's longest side ({:.3e}), over the limit of {MAX_VOXELS_PER_SIDE}: its surface would need about {:.1e} active voxels",
+            side * h,
+            2.0 * (e.x * e.y + e.y * e.z + e.z * e.x),
+        )));
+    }
     let band = opts.band * h;
     let to_i = |v: f32, up: bool| {
         let x = v as f64 / h;
