@@ -390,8 +390,10 @@ fn the_shell_samples_upright_with_an_open_aperture() {
         (ahead - mouth).normalize()
     );
     // Sampling at a low resolution finds the surface; pruning keeps a small share of the
-    // primitives per evaluation, and the work follows the surface.
-    let opts = SampleOptions::for_resolution(&m, 48, 3.0).unwrap();
+    // primitives per evaluation, and the work follows the surface. (Res 96: the slender canal
+    // is then a few voxels wide; at res 48 it is about one, and a feature thinner than the
+    // band costs more evaluations per active voxel.)
+    let opts = SampleOptions::for_resolution(&m, 96, 3.0).unwrap();
     let smp = sample(&m, &opts).unwrap();
     let c = smp.counters.clone();
     let ppe = c.primitives_per_evaluation();
@@ -461,9 +463,10 @@ fn generating_surface_is_a_point_plus_the_canal() {
     };
     assert_eq!(children.len(), 2);
     let m = Model::compile(&g).unwrap();
-    // The point has visible radius 1 on its outer side (the canal is on the other side).
+    // The point has visible radius 1 on its outer side, away from the canal (which starts at
+    // x < 0 in the section plane z = 0 and runs toward the axis, −x).
     assert!((field(&m, DVec3::new(1.0, 0.0, 0.0)) - 0.5).abs() < 0.02);
-    assert!((field(&m, DVec3::new(0.0, 0.0, 1.0)) - 0.5).abs() < 0.02);
+    assert!((field(&m, DVec3::new(0.6, 0.0, 0.8)) - 0.5).abs() < 0.02);
 }
 
 #[test]
