@@ -18,15 +18,15 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
+use glam::DVec3;
 use whorl::blobtree::{Model, Node, Texture, shell_textures};
+use whorl::color::linear_to_srgb;
 use whorl::grid::LevelSet;
 use whorl::level_set::{NarrowBandOptions, narrow_band};
-use whorl::color::linear_to_srgb;
+use whorl::render::section::{Plane, section};
 use whorl::render::shade::shoulder;
 use whorl::render::text::{draw_text, line_height, text_width};
 use whorl::render::{Frame, RenderGrids, RenderOptions, render_grids_framed};
-use whorl::render::section::{Plane, section};
-use glam::DVec3;
 use whorl::sample::{DEFAULT_BAND, SampleOptions, SubLeaf, sample};
 
 /// Options of `whorl figures`.

@@ -96,7 +96,7 @@ pub fn model_spec(
 
 /// Checks the inputs and outputs a command names before it does any work (formats known
 /// from extensions, folders writable, no output overwriting an input or another output):
-/// see [`crate::io::outputs`].
+/// see [`whorl::io::outputs`].
 pub fn check_outputs(fill: impl FnOnce(&mut whorl::io::outputs::Outputs)) -> Result<()> {
     let mut o = whorl::io::outputs::Outputs::new();
     fill(&mut o);
