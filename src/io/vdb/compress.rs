@@ -175,19 +175,26 @@ fn blosc_compress(raw: &[u8], type_size: usize, out: &mut Vec<u8>, shuffle: &mut
 
 // ----- reading ---------------------------------------------------------------------------
 
-/// Reads one block that decodes to exactly `n` bytes under the compression `flags`.
-/// Returns the bytes (borrowed from the file when stored raw, else from `scratch.raw`).
-pub(crate) fn read_block<'b, 'a: 'b>(
-    c: &mut Cursor<'a>,
-    n: usize,
-    flags: u32,
-    scratch: &'b mut Scratch,
-) -> Result<&'b [u8], VdbError> {
+/// Where a block's bytes are, after its size field (if any) has been read and checked.
+enum Block<'a> {
+    /// Stored as `n` raw bytes.
+    Raw(&'a [u8]),
+    /// A compressed stream: the bytes, and the offset of the size field before them.
+    Compressed {
+        src: &'a [u8],
+        at: usize,
+        what: &'static str,
+    },
+}
+
+/// Reads the size field of a block of `n` decoded bytes under `flags` and moves `c` past the
+/// block, with the checks every reader of blocks shares: raw blocks hold exactly `n` bytes,
+/// a compressed size is within what the file holds.
+fn next_block<'a>(c: &mut Cursor<'a>, n: usize, flags: u32) -> Result<Block<'a>, VdbError> {
     if flags & (COMPRESS_BLOSC | COMPRESS_ZIP) == 0 {
-        return c.bytes(n, "a block of values");
+        return c.bytes(n, "a block of values").map(Block::Raw);
     }
-    let blosc = flags & COMPRESS_BLOSC != 0;
-    let what = if blosc {
+    let what = if flags & COMPRESS_BLOSC != 0 {
         "a blosc block"
     } else {
         "a zip block"
@@ -202,13 +209,29 @@ pub(crate) fn read_block<'b, 'a: 'b>(
                 format!("{what} of {m} raw bytes where {n} bytes are expected"),
             ));
         }
-        return c.bytes(n, what);
+        return c.bytes(n, what).map(Block::Raw);
     }
     if size as u64 > c.remaining() as u64 {
         // Reported at the size field, which is what is wrong.
         return Err(c.truncated_at(at, size as u64 + 8, what));
     }
     let src = c.bytes(size as usize, what)?;
+    Ok(Block::Compressed { src, at, what })
+}
+
+/// Reads one block that decodes to exactly `n` bytes under the compression `flags`.
+/// Returns the bytes (borrowed from the file when stored raw, else from `scratch.raw`).
+pub(crate) fn read_block<'b, 'a: 'b>(
+    c: &mut Cursor<'a>,
+    n: usize,
+    flags: u32,
+    scratch: &'b mut Scratch,
+) -> Result<&'b [u8], VdbError> {
+    let (src, at, what) = match next_block(c, n, flags)? {
+        Block::Raw(bytes) => return Ok(bytes),
+        Block::Compressed { src, at, what } => (src, at, what),
+    };
+    let blosc = flags & COMPRESS_BLOSC != 0;
     let Scratch {
         raw,
         shuffle,
@@ -229,30 +252,7 @@ pub(crate) fn read_block<'b, 'a: 'b>(
 /// Moves `c` past a block of `n` raw bytes as [`read_block`] reads it, with the same checks
 /// of its size field, without decompressing it.
 pub(crate) fn skip_block(c: &mut Cursor<'_>, n: usize, flags: u32) -> Result<(), VdbError> {
-    if flags & (COMPRESS_BLOSC | COMPRESS_ZIP) == 0 {
-        return c.bytes(n, "a block of values").map(|_| ());
-    }
-    let what = if flags & COMPRESS_BLOSC != 0 {
-        "a blosc block"
-    } else {
-        "a zip block"
-    };
-    let at = c.pos();
-    let size = c.i64(what)?;
-    if size <= 0 {
-        let m = size.unsigned_abs();
-        if m != n as u64 {
-            return Err(c.malformed_at(
-                at,
-                format!("{what} of {m} raw bytes where {n} bytes are expected"),
-            ));
-        }
-        return c.bytes(n, what).map(|_| ());
-    }
-    if size as u64 > c.remaining() as u64 {
-        return Err(c.truncated_at(at, size as u64 + 8, what));
-    }
-    c.bytes(size as usize, what).map(|_| ())
+    next_block(c, n, flags).map(|_| ())
 }
 
 /// Inflates a zlib stream into exactly `out.len()` bytes.
