@@ -339,30 +339,21 @@ fn build(a: &Args) -> Result<()> {
     }
     let active = stats.active_voxels;
     let counters = &stats.counters;
-    match &stats.tiles {
-        Some(st) => eprintln!(
-            "{}: voxel size {:.6}, {} active voxels in {} leaves, {} field evaluations ({:.2} per active voxel), {} tiles of {} blocks, {:.2} s",
-            name,
-            stats.voxel_size,
-            active,
-            stats.leaf_count,
-            counters.field_evaluations,
-            counters.field_evaluations as f64 / active as f64,
-            st.tiles,
-            st.tile_blocks,
-            t0.elapsed().as_secs_f64()
-        ),
-        None => eprintln!(
-            "{}: voxel size {:.6}, {} active voxels in {} leaves, {} field evaluations ({:.2} per active voxel), {:.2} s",
-            name,
-            stats.voxel_size,
-            active,
-            stats.leaf_count,
-            counters.field_evaluations,
-            counters.field_evaluations as f64 / active as f64,
-            t0.elapsed().as_secs_f64()
-        ),
-    }
+    let tiles = stats
+        .tiles
+        .as_ref()
+        .map(|st| format!(", {} tiles of {} blocks", st.tiles, st.tile_blocks))
+        .unwrap_or_default();
+    eprintln!(
+        "{}: voxel size {:.6}, {} active voxels in {} leaves, {} field evaluations ({:.2} per active voxel){tiles}, {:.2} s",
+        name,
+        stats.voxel_size,
+        active,
+        stats.leaf_count,
+        counters.field_evaluations,
+        counters.field_evaluations as f64 / active as f64,
+        t0.elapsed().as_secs_f64()
+    );
     if let Some(path) = &a.report {
         let m = stats.memory.expect("a single model has a memory plan");
         let bbox = stats.bbox.expect("a single model has a box");
