@@ -193,20 +193,27 @@ fn classify<T: VdbValue, const N: usize>(
     (code, inactive)
 }
 
-/// Reads the values of a node into `out` (`out.len() == Mask::<N>::BITS`), given its value
-/// mask, the grid's background (as read from the file) and the grid's flags. Returns the
-/// value of every inactive slot when the node's code says they all hold one value.
-pub(crate) fn read_values<T: VdbValue, const N: usize>(
+/// The part of a node's value record before its block of values: the compression code, the
+/// inactive values it stores, the selection mask, and the size of the block that follows.
+struct NodeHeader<T, const N: usize> {
+    code: u8,
+    /// The stored inactive values (`None` where the code implies them from the background).
+    stored: (Option<T>, Option<T>),
+    selection: Option<Mask<N>>,
+    /// Values are stored for the active slots only.
+    masked: bool,
+    /// Values in the block, and bytes per value.
+    count: usize,
+    width: usize,
+}
+
+/// Reads a node's header with the checks every reader of nodes shares.
+fn read_header<T: VdbValue, const N: usize>(
     c: &mut Cursor<'_>,
-    out: &mut [T],
     value_mask: &Mask<N>,
-    background: T,
     flags: u32,
     half: bool,
-    scratch: &mut Scratch,
-) -> Result<Option<T>, VdbError> {
-    debug_assert_eq!(out.len(), Mask::<N>::BITS);
-    let half = half && T::IS_REAL;
+) -> Result<NodeHeader<T, N>, VdbError> {
     let at = c.pos();
     let code = c.u8("a node's compression code")?;
     if code > NO_MASK_AND_ALL_VALS {
@@ -215,19 +222,14 @@ pub(crate) fn read_values<T: VdbValue, const N: usize>(
             format!("node compression code {code} (0–6 are defined)"),
         ));
     }
-    let mut inactive1 = background;
-    let mut inactive0 = if code == NO_MASK_OR_INACTIVE_VALS {
-        background
-    } else {
-        background.negative()
-    };
+    let mut stored = (None, None);
     if matches!(
         code,
         NO_MASK_AND_ONE_INACTIVE_VAL | MASK_AND_ONE_INACTIVE_VAL | MASK_AND_TWO_INACTIVE_VALS
     ) {
-        inactive0 = T::get(c.bytes(T::BYTES, "an inactive value")?);
+        stored.0 = Some(T::get(c.bytes(T::BYTES, "an inactive value")?));
         if code == MASK_AND_TWO_INACTIVE_VALS {
-            inactive1 = T::get(c.bytes(T::BYTES, "an inactive value")?);
+            stored.1 = Some(T::get(c.bytes(T::BYTES, "an inactive value")?));
         }
     }
     let selection = if matches!(
@@ -242,9 +244,47 @@ pub(crate) fn read_values<T: VdbValue, const N: usize>(
     let count = if masked {
         value_mask.count_ones()
     } else {
-        out.len()
+        Mask::<N>::BITS
     };
     let width = if half { T::HALF_BYTES } else { T::BYTES };
+    Ok(NodeHeader {
+        code,
+        stored,
+        selection,
+        masked,
+        count,
+        width,
+    })
+}
+
+/// Reads the values of a node into `out` (`out.len() == Mask::<N>::BITS`), given its value
+/// mask, the grid's background (as read from the file) and the grid's flags. Returns the
+/// value of every inactive slot when the node's code says they all hold one value.
+pub(crate) fn read_values<T: VdbValue, const N: usize>(
+    c: &mut Cursor<'_>,
+    out: &mut [T],
+    value_mask: &Mask<N>,
+    background: T,
+    flags: u32,
+    half: bool,
+    scratch: &mut Scratch,
+) -> Result<Option<T>, VdbError> {
+    debug_assert_eq!(out.len(), Mask::<N>::BITS);
+    let half = half && T::IS_REAL;
+    let NodeHeader {
+        code,
+        stored,
+        selection,
+        masked,
+        count,
+        width,
+    } = read_header::<T, N>(c, value_mask, flags, half)?;
+    let inactive0 = stored.0.unwrap_or(if code == NO_MASK_OR_INACTIVE_VALS {
+        background
+    } else {
+        background.negative()
+    });
+    let inactive1 = stored.1.unwrap_or(background);
     let decode = |b: &[u8]| if half { T::get_half(b) } else { T::get(b) };
     let bytes: &[u8] = if half && count == 0 {
         &[]
@@ -294,40 +334,11 @@ pub(crate) fn skip_values<T: VdbValue, const N: usize>(
     half: bool,
 ) -> Result<(), VdbError> {
     let half = half && T::IS_REAL;
-    let at = c.pos();
-    let code = c.u8("a node's compression code")?;
-    if code > NO_MASK_AND_ALL_VALS {
-        return Err(c.malformed_at(
-            at,
-            format!("node compression code {code} (0–6 are defined)"),
-        ));
-    }
-    if matches!(
-        code,
-        NO_MASK_AND_ONE_INACTIVE_VAL | MASK_AND_ONE_INACTIVE_VAL | MASK_AND_TWO_INACTIVE_VALS
-    ) {
-        c.bytes(T::BYTES, "an inactive value")?;
-        if code == MASK_AND_TWO_INACTIVE_VALS {
-            c.bytes(T::BYTES, "an inactive value")?;
-        }
-    }
-    if matches!(
-        code,
-        MASK_AND_NO_INACTIVE_VALS | MASK_AND_ONE_INACTIVE_VAL | MASK_AND_TWO_INACTIVE_VALS
-    ) {
-        read_mask::<N>(c, "a selection mask")?;
-    }
-    let masked = flags & COMPRESS_ACTIVE_MASK != 0 && code != NO_MASK_AND_ALL_VALS;
-    let count = if masked {
-        value_mask.count_ones()
-    } else {
-        Mask::<N>::BITS
-    };
-    let width = if half { T::HALF_BYTES } else { T::BYTES };
-    if half && count == 0 {
+    let h = read_header::<T, N>(c, value_mask, flags, half)?;
+    if half && h.count == 0 {
         return Ok(());
     }
-    skip_block(c, count * width, flags)
+    skip_block(c, h.count * h.width, flags)
 }
 
 #[cfg(test)]
