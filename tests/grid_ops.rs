@@ -15,6 +15,9 @@
 
 use std::f64::consts::PI;
 
+mod ball_util;
+use ball_util::{Ball, ball_volume, lens_volume};
+
 use glam::{DVec3, IVec3};
 use whorl::blobtree::{Model, Node};
 use whorl::grid::ops::{
@@ -26,18 +29,6 @@ use whorl::level_set::narrow_band;
 use whorl::sample::{SampleOptions, sample};
 
 const BAND: f64 = 3.0;
-
-#[derive(Clone, Copy, Debug)]
-struct Ball {
-    c: DVec3,
-    r: f64,
-}
-
-impl Ball {
-    fn sd(&self, p: DVec3) -> f64 {
-        (p - self.c).length() - self.r
-    }
-}
 
 fn sphere(ball: Ball, h: f64) -> LevelSet {
     let tree = Node::point([0.0, 0.0, 0.0], ball.r).translate(ball.c.to_array());
@@ -94,19 +85,6 @@ fn exact(op: CsgOp, a: Ball, b: Ball, p: DVec3) -> f64 {
         ),
     };
     if inside { -d } else { d }
-}
-
-/// Volume of the lens of two intersecting balls.
-fn lens_volume(a: Ball, b: Ball) -> f64 {
-    let d = (b.c - a.c).length();
-    let (r1, r2) = (a.r, b.r);
-    PI * (r1 + r2 - d).powi(2)
-        * (d * d + 2.0 * d * r2 - 3.0 * r2 * r2 + 2.0 * d * r1 + 6.0 * r1 * r2 - 3.0 * r1 * r1)
-        / (12.0 * d)
-}
-
-fn ball_volume(a: Ball) -> f64 {
-    4.0 / 3.0 * PI * a.r.powi(3)
 }
 
 fn world(ijk: IVec3, h: f64) -> DVec3 {

@@ -4,29 +4,11 @@
 //! OpenVDB reads the contact output back. Needs Debian's `/usr/bin/python3` with pyopenvdb
 //! (feature `oracles`; `tools/test` installs it); fails, never skips, without it.
 
-use std::f64::consts::PI;
+mod ball_util;
+use ball_util::{Ball, ball_volume, lens_volume};
 
 use glam::{DVec3, IVec3};
 use whorl::grid::{Accessor, Transform};
-
-#[derive(Clone, Copy, Debug)]
-struct Ball {
-    c: DVec3,
-    r: f64,
-}
-
-/// Volume of the lens of two intersecting balls.
-fn lens_volume(a: Ball, b: Ball) -> f64 {
-    let d = (b.c - a.c).length();
-    let (r1, r2) = (a.r, b.r);
-    PI * (r1 + r2 - d).powi(2)
-        * (d * d + 2.0 * d * r2 - 3.0 * r2 * r2 + 2.0 * d * r1 + 6.0 * r1 * r2 - 3.0 * r1 * r1)
-        / (12.0 * d)
-}
-
-fn ball_volume(a: Ball) -> f64 {
-    4.0 / 3.0 * PI * a.r.powi(3)
-}
 
 const A: Ball = Ball {
     c: DVec3::new(0.0, 0.0, 0.0),
