@@ -24,6 +24,31 @@ pub struct LevelSet {
 }
 
 impl LevelSet {
+    /// The signed-distance grid.
+    pub fn surface(&self) -> &Grid<f32> {
+        &self.surface
+    }
+
+    /// The colour grid (linear RGB), on the surface's topology.
+    pub fn color(&self) -> &Grid<[f32; 3]> {
+        &self.color
+    }
+
+    /// The part-id grid, on the surface's topology.
+    pub fn part(&self) -> &Grid<i32> {
+        &self.part
+    }
+
+    /// The voxel size h in world units.
+    pub fn voxel_size(&self) -> f64 {
+        self.voxel_size
+    }
+
+    /// The half width of the band in voxels.
+    pub fn band(&self) -> f64 {
+        self.band
+    }
+
     /// The background value, band·h.
     pub fn background(&self) -> f32 {
         (self.band * self.voxel_size) as f32
