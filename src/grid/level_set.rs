@@ -44,6 +44,15 @@ impl LevelSet {
         self.voxel_size
     }
 
+    /// The index-to-world map (for now always at the origin with this voxel size; a level set
+    /// read from a file keeps its own in `LevelSetFile::transform`).
+    pub fn transform(&self) -> super::Transform {
+        super::Transform {
+            voxel_size: self.voxel_size,
+            origin: glam::DVec3::ZERO,
+        }
+    }
+
     /// The half width of the band in voxels.
     pub fn band(&self) -> f64 {
         self.band
