@@ -32,11 +32,11 @@ fn bench_extract(c: &mut Criterion) {
             let t = Instant::now();
             let m = mesh::extract_level_set(&ls, &MeshOptions::default());
             let once = t.elapsed().as_secs_f64();
-            let active = ls.surface.active_voxel_count();
+            let active = ls.surface().active_voxel_count();
             eprintln!(
                 "{name} res {res}: {active} active voxels, {} leaves, {} triangles, {} vertices; \
                  one run {:.2} ms = {:.1} ns per active voxel, {:.1} M triangles/s ({} threads)",
-                ls.surface.leaf_count(),
+                ls.surface().leaf_count(),
                 m.triangle_count(),
                 m.vertex_count(),
                 once * 1e3,
@@ -72,7 +72,7 @@ fn bench_writers_and_adaptivity(c: &mut Criterion) {
         b.iter(|| mesh::gltf::encode_glb(black_box(&m)).unwrap())
     });
     g.bench_function("adaptivity-0.5", |b| {
-        b.iter(|| mesh::adapt::simplify(black_box(&m), ls.voxel_size, 0.5))
+        b.iter(|| mesh::adapt::simplify(black_box(&m), ls.voxel_size(), 0.5))
     });
     g.finish();
 }

@@ -44,7 +44,7 @@ fn bench(c: &mut Criterion) {
     let jumps: u64 = s.skips.iter().sum();
     eprintln!(
         "helix-1000 res 512, 1024x1024: {} leaves, {} of {} pixels hit, {} rays, {:.2} samples and {:.2} jumps per ray, jumps by block edge 8..4096: {:?}; one render: {wall:.2} s wall, {} CPU s on {} threads",
-        ls.surface.leaf_count(),
+        ls.surface().leaf_count(),
         img.hit_count(),
         img.width * img.height,
         s.rays,

@@ -64,10 +64,11 @@ fn time_pipeline(model: &Model, opts: &SampleOptions, res: u32, iters: u64) -> D
             f.pipeline.push(dt.as_secs_f64());
             if f.active_voxels == 0 {
                 f.field_evaluations = fe;
-                f.active_voxels = ls.surface.active_voxel_count();
-                f.leaves = ls.surface.leaf_count();
-                f.surface_bytes = ls.surface.mem_bytes();
-                f.all_bytes = ls.surface.mem_bytes() + ls.color.mem_bytes() + ls.part.mem_bytes();
+                f.active_voxels = ls.surface().active_voxel_count();
+                f.leaves = ls.surface().leaf_count();
+                f.surface_bytes = ls.surface().mem_bytes();
+                f.all_bytes =
+                    ls.surface().mem_bytes() + ls.color().mem_bytes() + ls.part().mem_bytes();
             }
         });
         black_box(&ls);

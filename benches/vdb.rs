@@ -40,12 +40,12 @@ fn opts(compression: Compression, half: bool) -> WriteOptions {
 
 fn bench(c: &mut Criterion) {
     let ls = level_set();
-    let active = ls.surface.active_voxel_count();
+    let active = ls.surface().active_voxel_count();
     let surface = [VdbGrid::new(
         "surface",
         GridClass::LevelSet,
-        VdbTransform::uniform(ls.voxel_size),
-        GridData::Float(ls.surface.clone()),
+        VdbTransform::uniform(ls.voxel_size()),
+        GridData::Float(ls.surface().clone()),
     )];
     let surface: Vec<_> = surface.iter().map(VdbGrid::as_ref).collect();
     let all = vdb::level_set_grids(&ls, true);
@@ -60,7 +60,7 @@ fn bench(c: &mut Criterion) {
     ];
     println!(
         "sphere at 128 voxels: {active} active voxels in {} leaves",
-        ls.surface.leaf_count()
+        ls.surface().leaf_count()
     );
     for (name, o) in &variants {
         let n = vdb::write_bytes(&surface, o).unwrap().len();

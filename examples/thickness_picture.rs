@@ -37,13 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // The one reader: the surface grid and its attributes, with the file's transform.
     let file = read_level_set(&path, &Select::default())?;
     let th = thickness(&file.level_set, &Default::default())?;
-    let rep = report(
-        &th,
-        &ReportOptions {
-            origin: file.transform.origin.to_array(),
-            ..Default::default()
-        },
-    );
+    let rep = report(&th, &ReportOptions::default());
     println!(
         "{}: thickness min {:?} mean {:?} max {:?} over {} voxels",
         path.display(),
@@ -56,11 +50,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     write_histogram_png(&hist, &rep, &HistogramStyle::default())?;
 
     let grids = RenderGrids {
-        surface: &file.level_set.surface,
-        transform: file.transform,
-        color: file.has_color.then_some(&file.level_set.color),
-        part: file.has_part.then_some(&file.level_set.part),
+        color: file.has_color.then_some(file.level_set.color()),
+        part: file.has_part.then_some(file.level_set.part()),
         thickness: Some(&th.grid),
+        ..RenderGrids::level_set(&file.level_set)
     };
     let img = render_grids(&grids, &RenderOptions::new(480, 360))?;
     let png = dir.join("thickness-picture.png");

@@ -5,8 +5,8 @@
 //! (`grid::ops`, `io::vdb`); this module is the place to find them.
 
 pub use crate::grid::ops::{
-    Contact, ContactOptions, ContactReport, CsgOp, OpsError, Placed, bulge, contact,
-    contact_placed, csg, csg_placed, lattice_offset, volume,
+    Contact, ContactOptions, ContactReport, CsgOp, OpsError, bulge, contact, csg, lattice_offset,
+    volume,
 };
 
 use crate::grid::Grid;

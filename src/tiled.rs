@@ -133,13 +133,14 @@ pub fn build_tiled(
         let own_set: HashSet<IVec3> = own.iter().map(|&i| cells[i]).collect();
         let mut ls: LevelSet = narrow_band_blocks(s, nb, &own_set);
         // Already so; kept as a guard of the writer's order.
-        keep_own(&mut ls.surface, &own_set);
-        keep_own(&mut ls.color, &own_set);
-        keep_own(&mut ls.part, &own_set);
+        let (surface, color, part) = ls.grids_mut();
+        keep_own(surface, &own_set);
+        keep_own(color, &own_set);
+        keep_own(part, &own_set);
         st.level_set_seconds += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        st.active_voxels += ls.surface.active_voxel_count();
-        st.leaf_count += ls.surface.leaf_count();
+        st.active_voxels += ls.surface().active_voxel_count();
+        st.leaf_count += ls.surface().leaf_count();
         writer.add(&ls)?;
         st.write_seconds += t.elapsed().as_secs_f64();
         st.tiles += 1;
@@ -147,7 +148,7 @@ pub fn build_tiled(
     }
     let t = Instant::now();
     let coarse = narrow_band(plan.coarse_tiles(), nb);
-    st.active_voxels += coarse.surface.active_voxel_count();
+    st.active_voxels += coarse.surface().active_voxel_count();
     st.topology_bytes = writer.topology_bytes();
     writer.finish(coarse)?;
     st.write_seconds += t.elapsed().as_secs_f64();

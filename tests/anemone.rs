@@ -79,15 +79,15 @@ fn the_base_follows_the_rock_and_the_tentacles_follow_the_golden_angle() {
     );
     // Rigid: the rock is unchanged.
     assert_eq!(
-        c.b.surface.active_voxel_count(),
-        b.b.surface.active_voxel_count()
+        c.b.surface().active_voxel_count(),
+        b.b.surface().active_voxel_count()
     );
 
     // --- The base along the rock surface under it. ---
-    let mut rock0 = Accessor::new(&b.b.surface);
-    let mut anem = Accessor::new(&c.a.surface);
-    let mut anem0 = Accessor::new(&b.a.surface);
-    let mut union = Accessor::new(&c.union.surface);
+    let mut rock0 = Accessor::new(b.b.surface());
+    let mut anem = Accessor::new(c.a.surface());
+    let mut anem0 = Accessor::new(b.a.surface());
+    let mut union = Accessor::new(c.union.surface());
     // Lines through the foot, out to 0.8 of its skeleton radius, on a 1.5-voxel lattice.
     let reach = 0.8 * p.foot_radius;
     let n = (reach / (1.5 * h)).floor() as i32;
@@ -99,7 +99,7 @@ fn the_base_follows_the_rock_and_the_tentacles_follow_the_golden_angle() {
                 continue;
             }
             // The rock's surface on this line: the first crossing from above.
-            let f = |y: f64| at(&c.b.surface, DVec3::new(x, y, z), h);
+            let f = |y: f64| at(c.b.surface(), DVec3::new(x, y, z), h);
             let mut y = 0.6;
             assert!(f(y) > 0.0);
             let y_rock = loop {
@@ -138,10 +138,10 @@ fn the_base_follows_the_rock_and_the_tentacles_follow_the_golden_angle() {
 
     // No penetration: no voxel of either band (nor of the other's) is inside both deeper
     // than half a voxel.
-    let mut rock = Accessor::new(&c.b.surface);
+    let mut rock = Accessor::new(c.b.surface());
     let mut depth = f64::NEG_INFINITY;
     let mut count = 0u64;
-    for leaf in c.a.surface.leaves().chain(c.b.surface.leaves()) {
+    for leaf in c.a.surface().leaves().chain(c.b.surface().leaves()) {
         let o = leaf.origin();
         for dx in 0..8 {
             for dy in 0..8 {
@@ -168,7 +168,7 @@ fn the_base_follows_the_rock_and_the_tentacles_follow_the_golden_angle() {
         let rho = q.x.hypot(q.z);
         let ring = |psi: f64| {
             at(
-                &c.union.surface,
+                c.union.surface(),
                 DVec3::new(rho * psi.cos(), q.y, rho * psi.sin()),
                 h,
             )

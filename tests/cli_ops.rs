@@ -37,12 +37,12 @@ fn ball(c: DVec3, r: f64, color: [f64; 3], part: i32, h: f64) -> LevelSet {
 /// Writes a level set whose voxel `i` is at world `i·h`, stored on an index space shifted by
 /// `d` (file voxel `i − d`, origin `d·h + extra`).
 fn write_shifted(path: &Path, ls: &LevelSet, d: IVec3, extra: DVec3) {
-    let s = shift_grid(&ls.surface, d);
-    let c = shift_grid(&ls.color, d);
-    let p = shift_grid(&ls.part, d);
+    let s = shift_grid(ls.surface(), d);
+    let c = shift_grid(ls.color(), d);
+    let p = shift_grid(ls.part(), d);
     let t = VdbTransform::Uniform(Transform::new(
-        ls.voxel_size,
-        d.as_dvec3() * ls.voxel_size + extra,
+        ls.voxel_size(),
+        d.as_dvec3() * ls.voxel_size() + extra,
     ));
     let mk = |name, class, data| VdbGridRef {
         name,
@@ -279,12 +279,12 @@ fn contact_cli_writes_the_objects_their_union_and_the_part_ids() {
         );
         assert!(ones > 0 && twos > 0);
         assert!(deepest <= 0.5, "{name}: {deepest}");
-        let va0 = grid_volume(&a.surface, H);
+        let va0 = grid_volume(a.surface(), H);
         let va1 = grid_volume(sa, H);
         if name == "rigid" {
             // B is kept as it is (on A's index space): its volume is unchanged, A lost the
             // lens and gained a bulge.
-            let vb0 = grid_volume(&b.surface, H);
+            let vb0 = grid_volume(b.surface(), H);
             let vb1 = grid_volume(sb, H);
             assert!((vb1 - vb0).abs() < 1e-9 * vb0, "{vb0} {vb1}");
         } else {

@@ -31,8 +31,8 @@ fn level_set(tree: &Node, res: u32) -> LevelSet {
 
 /// Whether world point `p` is inside the level set (nearest voxel's φ < 0).
 fn inside(ls: &LevelSet, p: DVec3) -> bool {
-    let ijk = (p / ls.voxel_size).round().as_ivec3();
-    ls.surface.get(ijk) < 0.0
+    let ijk = (p / ls.voxel_size()).round().as_ivec3();
+    ls.surface().get(ijk) < 0.0
 }
 
 /// Upright world position of section-frame point `local` (units of D) at angle θ: the
@@ -58,7 +58,7 @@ fn no_spines() -> MurexParams {
 fn the_canal_is_long_and_slender() {
     let p = no_spines();
     let ls = level_set(&murex::murex(&p, 1), 160);
-    let h = ls.voxel_size;
+    let h = ls.voxel_size();
     let s = p.spiral();
     let te = murex::end_angle(&p);
     let (r, height, d) = (s.radius(te), s.height(te), s.size(te));
@@ -67,7 +67,7 @@ fn the_canal_is_long_and_slender() {
     let (lo, hi) = {
         let mut lo = glam::IVec3::splat(i32::MAX);
         let mut hi = glam::IVec3::splat(i32::MIN);
-        for (ijk, v) in ls.surface.active_voxels() {
+        for (ijk, v) in ls.surface().active_voxels() {
             if v < 0.0 {
                 lo = lo.min(ijk);
                 hi = hi.max(ijk);
@@ -92,7 +92,7 @@ fn the_canal_is_long_and_slender() {
         let (mut a, mut b) = (glam::IVec2::splat(i32::MAX), glam::IVec2::splat(i32::MIN));
         for x in lo.x..=hi.x {
             for z in lo.z..=hi.z {
-                let v = ls.surface.get(glam::IVec3::new(x, y, z));
+                let v = ls.surface().get(glam::IVec3::new(x, y, z));
                 if v < 0.0 {
                     a = a.min(glam::IVec2::new(x, z));
                     b = b.max(glam::IVec2::new(x, z));

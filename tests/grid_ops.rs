@@ -21,8 +21,7 @@ use ball_util::{Ball, ball_volume, lens_volume};
 use glam::{DVec3, IVec3};
 use whorl::blobtree::{Model, Node};
 use whorl::grid::ops::{
-    Contact, ContactOptions, CsgOp, OpsError, Placed, bulge, contact, csg, csg_placed,
-    lattice_offset, volume,
+    Contact, ContactOptions, CsgOp, OpsError, bulge, contact, csg, lattice_offset, volume,
 };
 use whorl::grid::{Accessor, LevelSet, TileLevel, Transform};
 use whorl::level_set::narrow_band;
@@ -95,8 +94,8 @@ fn world(ijk: IVec3, h: f64) -> DVec3 {
 /// tiles inactive −band·h, colour and part on the same leaves and masks.
 fn assert_valid_band(ls: &LevelSet) {
     let bg = ls.background();
-    assert_eq!(ls.surface.background(), bg);
-    for leaf in ls.surface.leaves() {
+    assert_eq!(ls.surface().background(), bg);
+    for leaf in ls.surface().leaves() {
         for o in 0..512 {
             let v = leaf.get(o);
             if leaf.is_active(o) {
@@ -112,12 +111,12 @@ fn assert_valid_band(ls: &LevelSet) {
         assert!(leaf.active_count() > 0, "a leaf without active voxels");
     }
     for level in TileLevel::ALL {
-        for t in ls.surface.tiles(level) {
+        for t in ls.surface().tiles(level) {
             assert!(!t.tile.active && t.tile.value == -bg, "tile {t:?}");
         }
     }
-    assert!(ls.surface.same_leaf_layout(&ls.color));
-    assert!(ls.surface.same_leaf_layout(&ls.part));
+    assert!(ls.surface().same_leaf_layout(ls.color()));
+    assert!(ls.surface().same_leaf_layout(ls.part()));
 }
 
 /// Accuracy of a CSG result against the exact distance.
@@ -140,10 +139,10 @@ fn accuracy(
     f: impl Fn(DVec3) -> f64,
     near_crease: impl Fn(DVec3) -> bool,
 ) -> Accuracy {
-    let h = ls.voxel_size;
+    let h = ls.voxel_size();
     let mut acc = Accuracy::default();
     let (mut s2, mut n) = (0.0, 0usize);
-    for (ijk, v) in ls.surface.active_voxels() {
+    for (ijk, v) in ls.surface().active_voxels() {
         let p = world(ijk, h);
         let e = (v as f64 - f(p)).abs() / h;
         acc.max_all = acc.max_all.max(e);
@@ -159,7 +158,7 @@ fn accuracy(
         IVec3::splat((-1.5 / h) as i32),
         IVec3::splat((2.0 / h) as i32),
     );
-    let mut a = Accessor::new(&ls.surface);
+    let mut a = Accessor::new(ls.surface());
     for x in lo.x..=hi.x {
         for y in lo.y..=hi.y {
             for z in lo.z..=hi.z {
@@ -239,22 +238,24 @@ fn csg_checks_the_lattice_and_follows_whole_voxel_translations() {
     let lb_moved = sphere(moved, h);
     let origin = d.as_dvec3() * h;
     let tb = Transform::new(h, origin);
-    let placed = csg_placed(CsgOp::Union, Placed::at_origin(&la), Placed::new(&lb, tb)).unwrap();
+    let lb_placed = lb.clone().with_transform(tb).unwrap();
+    let placed = csg(CsgOp::Union, &la, &lb_placed).unwrap();
+    assert_eq!(placed.transform(), la.transform());
     let direct = csg(CsgOp::Union, &la, &lb_moved).unwrap();
     assert_valid_band(&placed);
-    let mut acc = Accessor::new(&direct.surface);
+    let mut acc = Accessor::new(direct.surface());
     let mut worst = 0.0f64;
-    for (ijk, v) in placed.surface.active_voxels() {
+    for (ijk, v) in placed.surface().active_voxels() {
         worst = worst.max(((v - acc.get(ijk)) as f64 / h).abs());
     }
     assert!(worst < 1e-3, "placed vs sampled in place: {worst} voxel");
     assert_eq!(
-        placed.surface.active_voxel_count(),
-        direct.surface.active_voxel_count()
+        placed.surface().active_voxel_count(),
+        direct.surface().active_voxel_count()
     );
     // Off the lattice, or another voxel size: refused with a clear error.
     let half = Transform::new(h, DVec3::new(0.5 * h, 0.0, 0.0));
-    let err = csg_placed(CsgOp::Union, Placed::at_origin(&la), Placed::new(&lb, half)).unwrap_err();
+    let err = csg(CsgOp::Union, &la, &lb.clone().with_transform(half).unwrap()).unwrap_err();
     assert!(matches!(err, OpsError::Misaligned { .. }), "{err}");
     assert!(err.to_string().contains("not on the same lattice"), "{err}");
     let coarse = sphere(B, 1.5 * h);
@@ -380,7 +381,7 @@ fn double_inside_depth(c: &Contact, h: f64) -> f64 {
         (DVec3::new(-0.3, -1.0, -1.0) / h).floor().as_ivec3(),
         (DVec3::new(0.7, 1.0, 1.0) / h).ceil().as_ivec3(),
     );
-    let (mut a, mut b) = (Accessor::new(&c.a.surface), Accessor::new(&c.b.surface));
+    let (mut a, mut b) = (Accessor::new(c.a.surface()), Accessor::new(c.b.surface()));
     let mut depth = f64::NEG_INFINITY;
     for x in lo.x..=hi.x {
         for y in lo.y..=hi.y {
@@ -428,7 +429,7 @@ fn contact_shares_the_equidistant_surface_and_bulges_within_the_width() {
 
     // The contact surface: {|p − a| − |p − b| = Ra − Rb} in the lens, for A and for B.
     let (u, x0, rho) = crease(CA, CB);
-    let (mut aa, mut ab) = (Accessor::new(&c.a.surface), Accessor::new(&c.b.surface));
+    let (mut aa, mut ab) = (Accessor::new(c.a.surface()), Accessor::new(c.b.surface()));
     let mut worst = 0.0f64;
     let mut rows = 0;
     let reach = ((rho - 3.0 * h) / h) as i32;
@@ -465,7 +466,7 @@ fn contact_shares_the_equidistant_surface_and_bulges_within_the_width() {
     assert!(worst < 0.5, "{worst}");
 
     // The bulge: A's surface along rays from its centre, against h(r) at the displaced point.
-    let (mut a0, mut a1) = (Accessor::new(&la.surface), Accessor::new(&c.a.surface));
+    let (mut a0, mut a1) = (Accessor::new(la.surface()), Accessor::new(c.a.surface()));
     let v = u.cross(DVec3::Z).normalize();
     let wv = u.cross(v);
     let theta_c = (x0 / CA.r).acos();
@@ -512,15 +513,15 @@ fn contact_shares_the_equidistant_surface_and_bulges_within_the_width() {
         "{max_disp} vs {max_pred}"
     );
     // Beyond w (and the band around it), A' is A bit for bit.
-    let mut orig = Accessor::new(&la.surface);
-    for (ijk, v) in c.a.surface.active_voxels() {
+    let mut orig = Accessor::new(la.surface());
+    for (ijk, v) in c.a.surface().active_voxels() {
         if lens_distance(world(ijk, h)) > W + (BAND + 2.0) * h {
             assert_eq!(v, orig.get(ijk), "{ijk}");
         }
     }
     // The union holds both, part 1 for A and 2 for B.
     let mut parts = [0usize; 3];
-    for (ijk, p) in c.union.part.active_voxels() {
+    for (ijk, p) in c.union.part().active_voxels() {
         parts[p as usize] += 1;
         let pa = CA.sd(world(ijk, h));
         let pb = CB.sd(world(ijk, h));
@@ -546,11 +547,11 @@ fn rigid_contact_conforms_to_the_other_surface() {
     assert_valid_band(&c.a);
     // B untouched.
     assert_eq!(
-        c.b.surface.active_voxel_count(),
-        lb.surface.active_voxel_count()
+        c.b.surface().active_voxel_count(),
+        lb.surface().active_voxel_count()
     );
-    let mut b0 = Accessor::new(&lb.surface);
-    for (ijk, v) in c.b.surface.active_voxels() {
+    let mut b0 = Accessor::new(lb.surface());
+    for (ijk, v) in c.b.surface().active_voxels() {
         assert_eq!(v, b0.get(ijk));
     }
     let depth = double_inside_depth(&c, h);
@@ -558,7 +559,7 @@ fn rigid_contact_conforms_to_the_other_surface() {
     assert!(depth < 0.5, "{depth}");
     // A ends on B's sphere.
     let (_, _, rho) = crease(CA, CB);
-    let mut aa = Accessor::new(&c.a.surface);
+    let mut aa = Accessor::new(c.a.surface());
     let (mut worst, mut rows) = (0.0f64, 0);
     let reach = ((rho - 3.0 * h) / h) as i32;
     for j in -reach..=reach {
@@ -677,7 +678,7 @@ fn contact_is_the_same_for_any_thread_count_and_a_no_op_apart() {
     let (one, two) = (run(1), run(2));
     assert_eq!(one.report, two.report);
     for (x, y) in [(&one.a, &two.a), (&one.b, &two.b), (&one.union, &two.union)] {
-        assert!(same_grid(&x.surface, &y.surface));
+        assert!(same_grid(x.surface(), y.surface()));
     }
     // Apart: nothing changes.
     let far = Ball {
@@ -687,9 +688,14 @@ fn contact_is_the_same_for_any_thread_count_and_a_no_op_apart() {
     let lf = sphere(far, h);
     let c = contact(&la, &lf, &ContactOptions::default()).unwrap();
     assert_eq!(c.report.interpenetration_voxels, 0);
-    assert!(same_grid(&c.a.surface, &la.surface));
-    assert!(same_grid(&c.b.surface, &lf.surface));
+    assert!(same_grid(c.a.surface(), la.surface()));
+    assert!(same_grid(c.b.surface(), lf.surface()));
     let u = csg(CsgOp::Union, &la, &lf).unwrap();
-    assert!(same_grid(&c.union.surface, &u.surface));
-    assert!(c.union.part.active_voxels().all(|(_, p)| p == 1 || p == 2));
+    assert!(same_grid(c.union.surface(), u.surface()));
+    assert!(
+        c.union
+            .part()
+            .active_voxels()
+            .all(|(_, p)| p == 1 || p == 2)
+    );
 }

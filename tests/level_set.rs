@@ -17,7 +17,7 @@
 
 use glam::{DVec3, IVec3};
 use whorl::blobtree::Model;
-use whorl::grid::{Accessor, Grid, TileLevel};
+use whorl::grid::{Accessor, Grid, LevelSetError, LevelSetParts, TileLevel, Transform};
 use whorl::level_set::{LevelSet, narrow_band};
 use whorl::models::{analytic_distance, builtin};
 use whorl::sample::{SampleOptions, sample};
@@ -135,22 +135,22 @@ fn check(name: &str, res: u32) -> Outcome {
     }
 
     let ls: LevelSet = narrow_band(s, &Default::default());
-    assert_eq!(ls.voxel_size, h);
+    assert_eq!(ls.voxel_size(), h);
     // `narrow_band` stores band = (band·h as f32)/h, within f32 rounding of the band asked.
     assert!(
-        (ls.band - BAND).abs() < 1e-6,
+        (ls.band() - BAND).abs() < 1e-6,
         "{name} {res}: band {}",
-        ls.band
+        ls.band()
     );
     let bg = ls.background();
     assert_eq!(bg, (BAND * h) as f32);
-    assert_eq!(ls.surface.background(), bg);
-    assert!(ls.surface.same_leaf_layout(&ls.color) && ls.surface.same_leaf_layout(&ls.part));
+    assert_eq!(ls.surface().background(), bg);
+    assert!(ls.surface().same_leaf_layout(ls.color()) && ls.surface().same_leaf_layout(ls.part()));
 
     // Accuracy over the active voxels.
     let (mut sum2, mut max, mut n) = (0.0f64, 0.0f64, 0u64);
     let mut worst = IVec3::ZERO;
-    for (ijk, phi) in ls.surface.active_voxels() {
+    for (ijk, phi) in ls.surface().active_voxels() {
         assert!(
             (phi as f64).abs() < bg as f64,
             "{name} {res}: active {ijk} holds {phi}, band {bg}"
@@ -167,7 +167,7 @@ fn check(name: &str, res: u32) -> Outcome {
     let rms = (sum2 / n as f64).sqrt();
 
     // Tiles of the level set.
-    for (level, origin, value, active) in tiles(&ls.surface) {
+    for (level, origin, value, active) in tiles(ls.surface()) {
         assert!(
             value == -bg && !active,
             "{name} {res}: tile {level:?} {origin} = {value} {active}"
@@ -182,12 +182,12 @@ fn check(name: &str, res: u32) -> Outcome {
     let margin = BAND.ceil() as i32 + 3;
     let imin = (sh.lo / h).floor().as_ivec3() - IVec3::splat(margin);
     let imax = (sh.hi / h).ceil().as_ivec3() + IVec3::splat(margin);
-    let (bb_lo, bb_hi) = ls.surface.active_bbox().unwrap();
+    let (bb_lo, bb_hi) = ls.surface().active_bbox().unwrap();
     assert!(
         bb_lo.cmpge(imin).all() && bb_hi.cmple(imax).all(),
         "{name} {res}: active voxels {bb_lo}..{bb_hi} outside {imin}..{imax}"
     );
-    let mut acc = Accessor::new(&ls.surface);
+    let mut acc = Accessor::new(ls.surface());
     let mut missing = 0u64;
     let mut bad = 0u64;
     let mut first: Option<String> = None;
@@ -299,5 +299,99 @@ fn exact_distances_match_the_shape_definitions() {
                 sh.name
             );
         }
+    }
+}
+
+/// The narrow band of a built-in shape at resolution `res`.
+fn band_of(name: &str, res: u32) -> LevelSet {
+    let model = Model::compile(&builtin(name).unwrap()).unwrap();
+    let opts = SampleOptions::for_resolution(&model, res, BAND).unwrap();
+    narrow_band(sample(&model, &opts).unwrap(), &Default::default())
+}
+
+#[test]
+fn the_checking_constructor_takes_a_narrow_band_and_keeps_its_transform() {
+    let ls = band_of("sphere", 32);
+    // What the algorithm builds meets the invariant the type doc states.
+    ls.check().unwrap();
+    assert_eq!(ls.transform().origin, DVec3::ZERO);
+    let h = ls.voxel_size();
+    let moved = Transform::new(h, DVec3::new(0.25, -1.0, 3.0));
+    let mut parts = ls.clone().into_parts();
+    parts.transform = moved;
+    let placed = LevelSet::new(parts).unwrap();
+    assert_eq!(placed.transform(), moved);
+    assert_eq!(placed.voxel_size(), h);
+    assert_eq!(placed.band(), ls.band());
+    // φ is in world units: moving keeps the voxel size, changing it is refused.
+    let err = ls
+        .clone()
+        .with_transform(Transform::new(2.0 * h, DVec3::ZERO))
+        .unwrap_err();
+    assert!(matches!(err, LevelSetError::VoxelSize { .. }), "{err}");
+    assert_eq!(ls.with_transform(moved).unwrap().transform(), moved);
+}
+
+#[test]
+fn the_checking_constructor_refuses_what_is_not_a_narrow_band() {
+    let ls = band_of("sphere", 32);
+    let bg = ls.background();
+    let h = ls.voxel_size();
+    let with = |f: &dyn Fn(&mut LevelSetParts)| {
+        let mut p = ls.clone().into_parts();
+        f(&mut p);
+        LevelSet::new(p).unwrap_err()
+    };
+    let e = with(&|p| p.band = 0.0);
+    assert!(matches!(e, LevelSetError::Band(_)), "{e}");
+    let e = with(&|p| p.band = f64::NAN);
+    assert!(matches!(e, LevelSetError::Band(_)), "{e}");
+    let e = with(&|p| p.transform = Transform::new(-h, DVec3::ZERO));
+    assert!(matches!(e, LevelSetError::Transform { .. }), "{e}");
+    let e = with(&|p| p.transform = Transform::new(h, DVec3::splat(f64::INFINITY)));
+    assert!(matches!(e, LevelSetError::Transform { .. }), "{e}");
+    let e = with(&|p| p.color = Grid::new([0.0; 3]));
+    assert!(matches!(e, LevelSetError::Topology(_)), "{e}");
+    let e = with(&|p| p.part = p.surface.map_values(|_| 0).tap_remove_first_leaf());
+    assert!(matches!(e, LevelSetError::Topology(_)), "{e}");
+    // An active voxel (on the surface of the unit sphere) with a value beyond the band.
+    let on = IVec3::new((1.0 / h).round() as i32, 0, 0);
+    assert!(ls.surface().is_active(on));
+    let e = with(&|p| p.surface.set_value_only(on, 2.0 * bg));
+    assert!(matches!(e, LevelSetError::NotNarrowBand { .. }), "{e}");
+    assert!(
+        e.to_string().contains(&format!("{:?}", on.to_array())),
+        "{e}"
+    );
+    // An inactive leaf voxel that is not ±background.
+    let off = ls
+        .surface()
+        .leaves()
+        .find_map(|l| (0..512).find(|&k| !l.is_active(k)).map(|k| l.coord_of(k)))
+        .unwrap();
+    let e = with(&|p| p.surface.set_value_only(off, 0.0));
+    assert!(matches!(e, LevelSetError::NotNarrowBand { .. }), "{e}");
+    // A NaN.
+    let e = with(&|p| p.surface.set_value_only(on, f32::NAN));
+    assert!(matches!(e, LevelSetError::NotNarrowBand { .. }), "{e}");
+    // A band that does not match the stored values (half the width).
+    let e = with(&|p| p.band *= 0.5);
+    assert!(matches!(e, LevelSetError::NotNarrowBand { .. }), "{e}");
+    // A surface alone gets zero attributes on its topology.
+    let s = LevelSet::from_surface(ls.surface().clone(), ls.transform(), ls.band()).unwrap();
+    assert!(s.surface().same_leaf_layout(s.color()));
+    assert!(s.surface().same_leaf_layout(s.part()));
+}
+
+/// A grid without its first leaf (in leaf index order): another topology.
+trait RemoveFirstLeaf {
+    fn tap_remove_first_leaf(self) -> Self;
+}
+
+impl RemoveFirstLeaf for Grid<i32> {
+    fn tap_remove_first_leaf(mut self) -> Self {
+        let o = self.leaf(0).origin();
+        self.set_tile(TileLevel::Tile8, o, 0, false);
+        self
     }
 }

@@ -69,7 +69,7 @@ fn sphere_is_closed_genus_zero_accurate_and_of_the_right_volume() {
     let (rms, max) = vertex_error(
         &m,
         whorl::models::analytic_distance("sphere").unwrap(),
-        ls.voxel_size,
+        ls.voxel_size(),
     );
     assert!(
         rms < 0.05 && max < 0.2,
@@ -96,7 +96,7 @@ fn sphere_is_closed_genus_zero_accurate_and_of_the_right_volume() {
 #[test]
 fn torus_is_closed_genus_one_and_accurate() {
     let ls = level_set("torus", 128);
-    let m = mesh::extract(&ls.surface, ls.voxel_size, &MeshOptions::default());
+    let m = mesh::extract(ls.surface(), ls.voxel_size(), &MeshOptions::default());
     let r = mesh::check(&m);
     assert_closed("torus", &r);
     assert_eq!((r.euler, r.components, r.genus()), (0, 1, 1), "{r:?}");
@@ -110,7 +110,7 @@ fn torus_is_closed_genus_one_and_accurate() {
     let (rms, max) = vertex_error(
         &m,
         whorl::models::analytic_distance("torus").unwrap(),
-        ls.voxel_size,
+        ls.voxel_size(),
     );
     assert!(
         rms < 0.05 && max < 0.2,
@@ -125,14 +125,14 @@ fn torus_is_closed_genus_one_and_accurate() {
 #[test]
 fn capsule_is_closed_and_accurate() {
     let ls = level_set("capsule", 64);
-    let m = mesh::extract(&ls.surface, ls.voxel_size, &MeshOptions::default());
+    let m = mesh::extract(ls.surface(), ls.voxel_size(), &MeshOptions::default());
     let r = mesh::check(&m);
     assert_closed("capsule", &r);
     assert_eq!(r.euler, 2);
     let (rms, max) = vertex_error(
         &m,
         whorl::models::analytic_distance("capsule").unwrap(),
-        ls.voxel_size,
+        ls.voxel_size(),
     );
     assert!(
         rms < 0.05 && max < 0.2,
@@ -323,7 +323,7 @@ fn adaptivity_keeps_the_mesh_closed_with_fewer_triangles() {
                 "{name} adaptivity {adaptivity}: volume changes by {rel}"
             );
             if let Some(sd) = whorl::models::analytic_distance(name) {
-                let (rms, max) = vertex_error(&m, sd, ls.voxel_size);
+                let (rms, max) = vertex_error(&m, sd, ls.voxel_size());
                 assert!(
                     rms < 0.1 && max < 0.5,
                     "{name} {adaptivity}: rms {rms} max {max}"

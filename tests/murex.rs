@@ -402,7 +402,7 @@ fn the_shell_samples_upright_with_an_open_aperture() {
         "{ppe} primitives per evaluation"
     );
     let ls = whorl::level_set::narrow_band(smp, &Default::default());
-    let active = ls.surface.active_voxel_count();
+    let active = ls.surface().active_voxel_count();
     assert!(active > 5000, "{active}");
     assert!(
         c.field_evaluations < 10 * active,
@@ -530,10 +530,10 @@ fn part_ids_tell_the_parts_apart() {
     let m = Model::compile(&tree).unwrap();
     let opts = SampleOptions::for_resolution(&m, 96, 3.0).unwrap();
     let ls = whorl::level_set::narrow_band(sample(&m, &opts).unwrap(), &Default::default());
-    let h = ls.voxel_size as f32;
-    let mut acc = ls.part.accessor();
+    let h = ls.voxel_size() as f32;
+    let mut acc = ls.part().accessor();
     let mut seen = std::collections::BTreeMap::<i32, usize>::new();
-    for (ijk, phi) in ls.surface.active_voxels() {
+    for (ijk, phi) in ls.surface().active_voxels() {
         if phi.abs() < 0.5 * h {
             *seen.entry(acc.get(ijk)).or_default() += 1;
         }

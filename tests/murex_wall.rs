@@ -87,11 +87,11 @@ fn unset_wall_is_the_solid_model() {
 
 /// The sign of φ over the active box grown by 2 voxels: (outside?, dims, lower corner).
 fn outside_mask(ls: &LevelSet) -> (Vec<bool>, IVec3, IVec3) {
-    let (lo, hi) = ls.surface.active_bbox().unwrap();
+    let (lo, hi) = ls.surface().active_bbox().unwrap();
     let (lo, hi) = (lo - IVec3::splat(2), hi + IVec3::splat(2));
     let n = hi - lo + IVec3::ONE;
     let mut out = vec![false; (n.x * n.y * n.z) as usize];
-    let mut acc = ls.surface.accessor();
+    let mut acc = ls.surface().accessor();
     for x in 0..n.x {
         for y in 0..n.y {
             for z in 0..n.z {
@@ -137,7 +137,7 @@ fn flood(open: &[bool], n: IVec3, seeds: &[IVec3]) -> Vec<bool> {
 fn the_cavity_is_one_spiral_reached_from_the_aperture() {
     let p = params();
     let ls = hollow();
-    let h = ls.voxel_size;
+    let h = ls.voxel_size();
     let (outside, n, lo) = outside_mask(ls);
     let idx = |c: IVec3| ((c.x * n.y + c.y) * n.z + c.z) as usize;
     let to_voxel = |q: DVec3| (to_upright(&p, q) / h).round().as_ivec3() - lo;
@@ -226,11 +226,11 @@ fn last_theta(nodes: &[(f64, DVec3, f64)]) -> f64 {
 fn the_wall_median_is_the_wall_away_from_the_varices() {
     let p = params();
     let ls = hollow();
-    let h = ls.voxel_size;
+    let h = ls.voxel_size();
     let t = thickness(ls, &ThicknessOptions::default()).unwrap();
     let nodes = cavity_nodes(&p, WALL);
     let start = nodes[0].0;
-    let mut part_acc = ls.part.accessor();
+    let mut part_acc = ls.part().accessor();
     let mut values = Vec::new();
     for s in t.surface.iter().step_by(3) {
         let ijk = IVec3::from_array(s.ijk);
@@ -287,7 +287,7 @@ fn a_section_through_the_axis_opens_the_cavity() {
     use whorl::render::section::{Plane, section};
     let p = params();
     let ls = hollow();
-    let h = ls.voxel_size;
+    let h = ls.voxel_size();
     let grids = RenderGrids::level_set(ls);
     let cut = section(
         &grids,
@@ -296,7 +296,7 @@ fn a_section_through_the_axis_opens_the_cavity() {
             normal: DVec3::Z,
         }],
     );
-    let mut a = ls.surface.accessor();
+    let mut a = ls.surface().accessor();
     let mut b = cut.accessor();
     let (mut kept, mut removed, mut hollow_on_cut) = (0, 0, 0);
     for &(_, c, r) in cavity_nodes(&p, WALL).iter().step_by(5) {

@@ -47,7 +47,7 @@ fn ray_sphere(o: DVec3, d: DVec3) -> (Option<f64>, f64) {
 #[test]
 fn sphere_depth_matches_the_analytic_intersection() {
     let ls = builtin("sphere", 64);
-    let h = ls.voxel_size;
+    let h = ls.voxel_size();
     let (w, hgt) = (128, 128);
     let img = render(&ls, &quick(w, hgt)).expect("renders");
     let cam = img.camera;
@@ -112,7 +112,7 @@ fn supersampled_misses_are_exactly_background() {
     // Odd and even supersampling; the pixels next to the silhouette are supersampled, and
     // those whose whole square misses the sphere must still be exactly the background.
     let ls = builtin("sphere", 32);
-    let h = ls.voxel_size;
+    let h = ls.voxel_size();
     for samples in [2, 3] {
         let opts = RenderOptions {
             samples,
@@ -181,7 +181,7 @@ fn exr_layers_read_back() {
             .with_color([0.1, 0.3, 0.9]),
     ]);
     let ls = level_set_of(&root, 48);
-    let thickness = ls.surface.map_values(|_| 0.25f32);
+    let thickness = ls.surface().map_values(|_| 0.25f32);
     let grids = RenderGrids::level_set(&ls).with_thickness(&thickness);
     let opts = RenderOptions {
         azimuth: 0.0,
@@ -429,7 +429,7 @@ fn renders_a_vdb_file() {
     .expect("renders");
     let (_, _, ch) = read_exr(&d.join("t.exr"));
     let depth = channel(&ch, "depth.Z");
-    let h = ls.voxel_size as f32;
+    let h = ls.voxel_size() as f32;
     for (i, (&a, &b)) in depth.iter().zip(&direct.depth).enumerate() {
         assert!(a == b || (a - b).abs() < 1e-3 * h, "pixel {i}: {a} vs {b}");
     }

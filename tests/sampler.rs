@@ -168,7 +168,7 @@ fn helix_work(res: u32) -> String {
     );
 
     let ls: LevelSet = narrow_band(s, &Default::default());
-    let active = ls.surface.active_voxel_count();
+    let active = ls.surface().active_voxel_count();
     let fe_per_active = fe / active as f64;
     let line = format!(
         "helix-1000 res {res}: {active} active voxels, {} field evaluations ({fe_per_active:.3} per active voxel), \
@@ -294,10 +294,10 @@ fn one_and_two_threads_give_identical_grids() {
         assert_same_grid(&s1.phi, &s2.phi, "φ₀");
         assert_same_grid(&s1.color, &s2.color, "colour");
         assert_same_grid(&s1.part, &s2.part, "part");
-        assert_same_grid(&ls1.surface, &ls2.surface, "surface");
-        assert_same_grid(&ls1.color, &ls2.color, "level-set colour");
-        assert_same_grid(&ls1.part, &ls2.part, "level-set part");
-        assert!(ls1.surface.active_voxel_count() > 10_000);
+        assert_same_grid(ls1.surface(), ls2.surface(), "surface");
+        assert_same_grid(ls1.color(), ls2.color(), "level-set colour");
+        assert_same_grid(ls1.part(), ls2.part(), "level-set part");
+        assert!(ls1.surface().active_voxel_count() > 10_000);
     }
 }
 
@@ -350,11 +350,11 @@ fn sub_leaf_culling_and_field_only_sampling_leave_the_level_set_unchanged() {
             .collect();
         for (k, ls) in levels.iter().enumerate().skip(1) {
             let what = format!("{name}: level set of {:?}", settings[k]);
-            assert_same_grid(&ls.surface, &levels[0].surface, &what);
-            assert_same_grid(&ls.color, &levels[0].color, &what);
-            assert_same_grid(&ls.part, &levels[0].part, &what);
+            assert_same_grid(ls.surface(), levels[0].surface(), &what);
+            assert_same_grid(ls.color(), levels[0].color(), &what);
+            assert_same_grid(ls.part(), levels[0].part(), &what);
         }
-        assert!(levels[0].surface.active_voxel_count() > 10_000);
+        assert!(levels[0].surface().active_voxel_count() > 10_000);
         // Field only: the same φ₀, no colour or part anywhere.
         let plain = run(SampleOptions {
             attributes: false,
@@ -629,7 +629,7 @@ fn dense_check(
     }
     let ls: LevelSet = narrow_band(s_clone(&s), &Default::default());
     let bg = ls.background();
-    let mut acc = Accessor::new(&ls.surface);
+    let mut acc = Accessor::new(ls.surface());
     let mut acc0 = Accessor::new(&s.phi);
     for x in imin.x..=imax.x {
         for y in imin.y..=imax.y {
@@ -672,7 +672,7 @@ fn dense_check(
                             nb
                         );
                         prop_assert!(
-                            ls.surface.probe_leaf(u).is_some(),
+                            ls.surface().probe_leaf(u).is_some(),
                             "no level-set leaf at {} (sign change {}–{})",
                             u,
                             ijk,

@@ -83,11 +83,11 @@ fn pair(red: Node, blue: Node, union: bool) -> Node {
 /// The largest colour step between axis neighbours that are both within one voxel of the
 /// surface.
 fn largest_surface_step(ls: &LevelSet) -> (f32, usize) {
-    let h = ls.voxel_size as f32;
-    let mut surface = ls.surface.accessor();
-    let mut color = ls.color.accessor();
+    let h = ls.voxel_size() as f32;
+    let mut surface = ls.surface().accessor();
+    let mut color = ls.color().accessor();
     let (mut worst, mut pairs) = (0.0f32, 0);
-    for (ijk, phi) in ls.surface.active_voxels() {
+    for (ijk, phi) in ls.surface().active_voxels() {
         if phi.abs() >= h {
             continue;
         }
@@ -112,7 +112,7 @@ fn a_textured_blend_changes_colour_continuously() {
     );
     let model = Model::compile(&tree).unwrap();
     let ls = level_set(&model, 96);
-    let h = ls.voxel_size;
+    let h = ls.voxel_size();
     // |∇f_i| ≤ L = max|g'|/R; within 1.5 h of the surface f₁ + f₂ ≥ 0.5 − 2L·1.5h.
     let l = wyvill_max_slope() / influence_radius(r);
     let f_min = 0.5 - 2.0 * l * 1.5 * h;
@@ -128,10 +128,10 @@ fn a_textured_blend_changes_colour_continuously() {
         "blend: colour step {step} between neighbouring surface voxels, bound {bound} (h {h})"
     );
     // Both colours are reached, and the middle is a mixture.
-    let mut acc = ls.color.accessor();
+    let mut acc = ls.color().accessor();
     let mut reds = 0;
     let mut blues = 0;
-    for (ijk, phi) in ls.surface.active_voxels() {
+    for (ijk, phi) in ls.surface().active_voxels() {
         if phi.abs() < h as f32 {
             let c = acc.get(ijk);
             reds += (c[0] > 0.95) as usize;
@@ -181,10 +181,10 @@ fn a_union_takes_the_dominant_childs_colour() {
     }
     // On the level set: surface voxels farther than 4 voxels from the seam plane region.
     let ls = level_set(&model, 96);
-    let h = ls.voxel_size;
-    let mut acc = ls.color.accessor();
+    let h = ls.voxel_size();
+    let mut acc = ls.color().accessor();
     let (mut nr, mut nb) = (0, 0);
-    for (ijk, phi) in ls.surface.active_voxels() {
+    for (ijk, phi) in ls.surface().active_voxels() {
         if phi.abs() >= h as f32 {
             continue;
         }
@@ -267,8 +267,8 @@ fn check_cells(
     nv: f64,
 ) {
     let ls = level_set(model, 128);
-    let h = ls.voxel_size;
-    let mut acc = ls.color.accessor();
+    let h = ls.voxel_size();
+    let mut acc = ls.color().accessor();
     let (mut points, mut voxels) = (0, 0);
     for i in 0..=200 {
         let t = i as f64 / 200.0;
@@ -618,7 +618,7 @@ fn scenes_reference_images_by_relative_path() {
         }
         // The loaded scene renders through the sampler with those colours.
         let ls = level_set(&model, 48);
-        assert!(ls.color.active_voxels().count() > 0);
+        assert!(ls.color().active_voxels().count() > 0);
     }
     // A missing image, and a file that is not an image.
     let missing = dir.path().join("missing.ron");
@@ -701,8 +701,8 @@ fn textured_colours_are_the_same_at_one_and_two_threads() {
             .install(|| level_set(&model, 96))
     };
     let (a, b) = (run(1), run(2));
-    let ca: Vec<_> = a.color.active_voxels().collect();
-    let cb: Vec<_> = b.color.active_voxels().collect();
+    let ca: Vec<_> = a.color().active_voxels().collect();
+    let cb: Vec<_> = b.color().active_voxels().collect();
     assert!(ca.len() > 10_000);
     assert_eq!(ca.len(), cb.len());
     for ((ia, va), (ib, vb)) in ca.iter().zip(&cb) {

@@ -30,11 +30,11 @@ fn whorl_python() -> String {
 
 /// The dense occupancy (φ < 0) of a level set's bounding box.
 fn dense_occupancy(ls: &LevelSet) -> (Vec<u8>, [usize; 3], IVec3) {
-    let (lo, hi) = ls.surface.active_bbox().unwrap();
+    let (lo, hi) = ls.surface().active_bbox().unwrap();
     let (lo, hi) = (lo - IVec3::ONE, hi + IVec3::ONE);
     let n = (hi - lo + IVec3::ONE).as_uvec3();
     let mut occ = vec![0u8; (n.x * n.y * n.z) as usize];
-    let mut acc = ls.surface.accessor();
+    let mut acc = ls.surface().accessor();
     let mut i = 0;
     for x in lo.x..=hi.x {
         for y in lo.y..=hi.y {
@@ -102,20 +102,12 @@ fn cross_check_with_localthickness() {
     }
 }
 
-/// The level set of the grid "surface" of a `.vdb` file (OpenVDB's own writer).
+/// The level set of the grid "surface" of a `.vdb` file (OpenVDB's own writer), by the
+/// library's reader.
 fn read_vdb_level_set(path: &std::path::Path) -> LevelSet {
-    let g = whorl::io::vdb::read_grid(path, "surface").unwrap();
-    let whorl::io::vdb::GridData::Float(surface) = g.data else {
-        panic!("not float")
-    };
-    let h = g.transform.as_uniform().unwrap().voxel_size;
-    LevelSet {
-        color: surface.topology_copy([0.0f32; 3]),
-        part: surface.topology_copy(0i32),
-        band: surface.background() as f64 / h,
-        surface,
-        voxel_size: h,
-    }
+    whorl::read_level_set(path, &whorl::Select::grid("surface"))
+        .unwrap()
+        .level_set
 }
 
 #[test]

@@ -47,8 +47,8 @@ fn library_files(dir: &Path, name: &str, res: u32, ks: &[usize], fog: bool, half
         let w = TiledWriter::new(&path, fog, &wopts).unwrap();
         let st = whorl::tiled::build_tiled(&m, &p, &nb, k, w, &mut |_, _| {}).unwrap();
         assert_eq!(st.counters, counters, "{name} k={k}: counters add up");
-        assert_eq!(st.active_voxels, ls.surface.active_voxel_count());
-        assert_eq!(st.leaf_count, ls.surface.leaf_count());
+        assert_eq!(st.active_voxels, ls.surface().active_voxel_count());
+        assert_eq!(st.leaf_count, ls.surface().leaf_count());
         assert_eq!(st.tiles, p.cells().len().div_ceil(k));
         let a = std::fs::read(&untiled).unwrap();
         let b = std::fs::read(&path).unwrap();
@@ -78,7 +78,7 @@ fn coarse_inside_tiles_are_placed_as_untiled() {
     let o = SampleOptions::for_resolution(&m, 480, 3.0).unwrap();
     let ls = narrow_band(sample(&m, &o).unwrap(), &NarrowBandOptions::default());
     assert!(
-        ls.surface.tiles(TileLevel::Tile128).count() > 0,
+        ls.surface().tiles(TileLevel::Tile128).count() > 0,
         "the test needs a 128³ inside tile"
     );
     drop(ls);

@@ -234,10 +234,10 @@ fn json_f32s(v: &Value) -> Vec<f32> {
 
 fn quantized(ls: &LevelSet, half: bool) -> (Grid<f32>, Grid<[f32; 3]>, Grid<f32>) {
     let q = |x: f32| if half { f16::from_f32(x).to_f32() } else { x };
-    let density = vdb::density_from_level_set(&ls.surface);
+    let density = vdb::density_from_level_set(ls.surface());
     (
-        ls.surface.map_values(q),
-        ls.color.map_values(|c| c.map(q)),
+        ls.surface().map_values(q),
+        ls.color().map_values(|c| c.map(q)),
         density.map_values(q),
     )
 }
@@ -253,21 +253,21 @@ fn check_whorl_file(model: &str, res: u32, compression: Compression, half: bool,
     };
     vdb::write_level_set(&path, &ls, true, &opts).unwrap();
     let what = format!("{model} res {res} {compression:?} half {half}");
-    let h = ls.voxel_size;
+    let h = ls.voxel_size();
     let bg = ls.background();
 
     // vdb_print lists the four grids with their types and active voxel counts.
     let printed = vdb_print(&path);
-    let density = vdb::density_from_level_set(&ls.surface);
+    let density = vdb::density_from_level_set(ls.surface());
     let suffix = if half { "_HalfFloat" } else { "" };
     for (name, ty, active) in [
         (
             "surface",
             "Tree_float_5_4_3",
-            ls.surface.active_voxel_count(),
+            ls.surface().active_voxel_count(),
         ),
-        ("color", "Tree_vec3s_5_4_3", ls.color.active_voxel_count()),
-        ("part", "Tree_int32_5_4_3", ls.part.active_voxel_count()),
+        ("color", "Tree_vec3s_5_4_3", ls.color().active_voxel_count()),
+        ("part", "Tree_int32_5_4_3", ls.part().active_voxel_count()),
         ("density", "Tree_float_5_4_3", density.active_voxel_count()),
     ] {
         let g = printed
@@ -287,7 +287,7 @@ fn check_whorl_file(model: &str, res: u32, compression: Compression, half: bool,
     }
     assert_eq!(printed.len(), 4);
     // The int32 grid, which pyopenvdb cannot load: OpenVDB's range of its active values.
-    let parts: Vec<i32> = ls.part.active_voxels().map(|(_, v)| v).collect();
+    let parts: Vec<i32> = ls.part().active_voxels().map(|(_, v)| v).collect();
     let p = &printed["part"];
     assert_eq!(
         p["Min value"].parse::<i32>().unwrap(),

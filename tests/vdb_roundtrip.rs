@@ -338,8 +338,8 @@ fn level_set_conventions_are_written_faithfully() {
         &WriteOptions::default(),
     ))
     .unwrap();
-    let h = ls.voxel_size;
-    let bg = (ls.band * h) as f32;
+    let h = ls.voxel_size();
+    let bg = (ls.band() * h) as f32;
     let surface = file.grid("surface").unwrap();
     assert_eq!(surface.class, GridClass::LevelSet);
     assert_eq!(surface.transform.map_type(), "UniformScaleMap");
@@ -628,8 +628,8 @@ fn huge_counts_are_rejected_before_allocating() {
     let grids = vec![VdbGrid::new(
         "s",
         GridClass::LevelSet,
-        VdbTransform::uniform(ls.voxel_size),
-        GridData::Float(ls.surface.clone()),
+        VdbTransform::uniform(ls.voxel_size()),
+        GridData::Float(ls.surface().clone()),
     )];
     let bytes = bytes_of(&grids, &WriteOptions::default());
     let file = vdb::read_bytes(&bytes).unwrap();
@@ -661,4 +661,33 @@ fn find_topology(bytes: &[u8], grid_at: usize) -> usize {
         .unwrap()
         + grid_at;
     i + name.len() + 5 * 24
+}
+
+#[test]
+fn a_level_set_keeps_its_transform_through_a_file_and_into_its_mesh() {
+    let ls = level_set("sphere", 32);
+    let h = ls.voxel_size();
+    let t = Transform::new(h, DVec3::new(1.5, -2.25, 0.125));
+    let placed = ls.clone().with_transform(t).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("placed.vdb");
+    whorl::write_level_set(&path, &placed, false, &WriteOptions::default()).unwrap();
+    let file = whorl::read_level_set(&path, &whorl::Select::default()).unwrap();
+    assert_eq!(file.level_set.transform(), t);
+    assert_eq!(file.transform, t);
+    assert_same_grid(file.level_set.surface(), ls.surface(), "surface");
+    assert_same_grid(file.level_set.color(), ls.color(), "color");
+    // The file says where the grid is: OpenVDB's translate map holds the origin.
+    let g = vdb::read_grid(&path, "surface").unwrap();
+    assert_eq!(g.transform.map_type(), "UniformScaleTranslateMap");
+    assert_eq!(g.transform.index_to_world(DVec3::ZERO), t.origin);
+    // The mesh lies where the level set is: the one at the origin moved by the translation.
+    let at_origin = whorl::mesh::extract_level_set(&ls, &Default::default());
+    let moved = whorl::mesh::extract_level_set(&file.level_set, &Default::default());
+    assert_eq!(at_origin.positions.len(), moved.positions.len());
+    for (p, q) in at_origin.positions.iter().zip(&moved.positions) {
+        for k in 0..3 {
+            assert_eq!(q[k], (p[k] as f64 + t.origin[k]) as f32);
+        }
+    }
 }

@@ -58,7 +58,7 @@ fn check(grid: &Grid<f32>, got: (u64, HashMap<[i32; 3], u32>), what: &str) {
 fn vdb_rs_reads_whorl_float_grids() {
     for (model, res) in [("sphere", 32), ("sphere", 64), ("torus", 48)] {
         let ls = level_set(model, res);
-        let density = vdb::density_from_level_set(&ls.surface);
+        let density = vdb::density_from_level_set(ls.surface());
         let grids = vdb::level_set_grids(&ls, true);
         let refs: Vec<_> = grids.iter().map(|g| g.as_ref()).collect();
         for compression in Compression::ALL {
@@ -69,7 +69,7 @@ fn vdb_rs_reads_whorl_float_grids() {
             let bytes = vdb::write_bytes(&refs, &opts).unwrap();
             let what = format!("{model} res {res} {compression:?}");
             check(
-                &ls.surface,
+                ls.surface(),
                 read_with_vdb_rs(&bytes, "surface"),
                 &format!("{what} surface"),
             );

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 
 use super::csg::{read, write_grids};
-use whorl::ops::{ContactOptions, Placed, contact_placed};
+use whorl::ops::{ContactOptions, contact};
 use whorl::pipeline::contact_grids;
 
 /// Options of `whorl contact`.
@@ -53,8 +53,6 @@ pub fn run(a: Args) -> Result<()> {
     })?;
     let fa = read(&a.a)?;
     let fb = read(&a.b)?;
-    let (la, ta) = (&fa.level_set, fa.transform);
-    let (lb, tb) = (&fb.level_set, fb.transform);
     let opts = ContactOptions {
         width: a.width,
         alpha: a.alpha,
@@ -62,14 +60,14 @@ pub fn run(a: Args) -> Result<()> {
         preserve_volume: a.preserve_volume,
         ..Default::default()
     };
-    let c = contact_placed(Placed::new(la, ta), Placed::new(lb, tb), &opts).with_context(|| {
+    let c = contact(&fa.level_set, &fb.level_set, &opts).with_context(|| {
         format!(
             "cannot model the contact of {} and {}",
             a.a.display(),
             a.b.display()
         )
     })?;
-    write_grids(&a.output, ta, &contact_grids(&c), a.half)?;
+    write_grids(&a.output, c.union.transform(), &contact_grids(&c), a.half)?;
     let r = &c.report;
     if r.interpenetration_voxels == 0 {
         eprintln!(

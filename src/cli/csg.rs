@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 
 use whorl::grid::Transform;
 use whorl::io::vdb::{self, GridClass, GridDataRef, LevelSetFile, Select, WriteOptions};
-use whorl::ops::{CsgOp, Placed, csg_placed, volume};
+use whorl::ops::{CsgOp, csg, volume};
 
 /// The operation.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,12 +59,7 @@ pub fn run(a: Args) -> Result<()> {
     let fa = read(&a.a)?;
     let fb = read(&a.b)?;
     let op = CsgOp::from(a.op);
-    let out = csg_placed(
-        op,
-        Placed::new(&fa.level_set, fa.transform),
-        Placed::new(&fb.level_set, fb.transform),
-    )
-    .with_context(|| {
+    let out = csg(op, &fa.level_set, &fb.level_set).with_context(|| {
         format!(
             "cannot compute the {} of {} and {}",
             op.name(),
@@ -74,23 +69,23 @@ pub fn run(a: Args) -> Result<()> {
     })?;
     write_grids(
         &a.output,
-        fa.transform,
+        out.transform(),
         &[
             (
                 "surface",
                 GridClass::LevelSet,
-                GridDataRef::Float(&out.surface),
+                GridDataRef::Float(out.surface()),
             ),
-            ("color", GridClass::Unknown, GridDataRef::Vec3(&out.color)),
-            ("part", GridClass::Unknown, GridDataRef::Int(&out.part)),
+            ("color", GridClass::Unknown, GridDataRef::Vec3(out.color())),
+            ("part", GridClass::Unknown, GridDataRef::Int(out.part())),
         ],
         a.half,
     )?;
     eprintln!(
         "{}: {} active voxels in {} leaves, volume {:.6} -> {}",
         op.name(),
-        out.surface.active_voxel_count(),
-        out.surface.leaf_count(),
+        out.surface().active_voxel_count(),
+        out.surface().leaf_count(),
         volume(&out),
         a.output.display()
     );

@@ -530,7 +530,7 @@ fn panel_level_set(setups: &[(String, Node)], name: &str, res: u32, seed: u64) -
     let opts = SampleOptions::for_resolution(&m, res, DEFAULT_BAND)?;
     let s = sample(&m, &opts).with_context(|| format!("cannot sample the panel {name}"))?;
     let ls = narrow_band(s, &NarrowBandOptions::default());
-    if ls.surface.active_voxel_count() == 0 {
+    if ls.surface().active_voxel_count() == 0 {
         bail!("the figure panel {name} has no surface at res {res}");
     }
     Ok(ls)

@@ -122,20 +122,20 @@ fn run_in_pool(a: &Args) -> Result<()> {
         attributes: !a.no_attributes,
     };
     let file = super::read_level_set(input, &select)?;
-    let t = file.transform;
     let ls = &file.level_set;
-    let surface = &ls.surface;
-    let color = file.has_color.then_some(&ls.color);
-    let part = file.has_part.then_some(&ls.part);
+    let surface = ls.surface();
+    let attrs = mesh::MeshAttributes {
+        color: file.has_color,
+        part: file.has_part,
+    };
     let t_read = t0.elapsed().as_secs_f64();
     let mut best = f64::INFINITY;
     let mut m = mesh::Mesh::default();
     for _ in 0..a.repeat {
         let t1 = Instant::now();
-        m = mesh::extract_with(surface, t.voxel_size, &opts, color, part);
+        m = mesh::extract_level_set_with(ls, &opts, attrs);
         best = best.min(t1.elapsed().as_secs_f64());
     }
-    m.translate(t.origin.to_array());
     let t2 = Instant::now();
     super::ensure_parent(&a.output)?;
     mesh::write(&m, &a.output)?;
@@ -158,7 +158,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
             input: a.input.clone(),
             grid: file.grid.clone(),
             threads,
-            voxel_size: t.voxel_size,
+            voxel_size: ls.voxel_size(),
             leaf_count: surface.leaf_count(),
             active_voxels: surface.active_voxel_count(),
             vertices: m.vertex_count(),

@@ -198,11 +198,10 @@ impl Source {
         match self {
             Source::Model(ls) => RenderGrids::level_set(ls),
             Source::File(f) => RenderGrids {
-                surface: &f.level_set.surface,
-                transform: f.transform,
-                color: f.has_color.then_some(&f.level_set.color),
-                part: f.has_part.then_some(&f.level_set.part),
+                color: f.has_color.then_some(f.level_set.color()),
+                part: f.has_part.then_some(f.level_set.part()),
                 thickness: f.other_float("thickness"),
+                ..RenderGrids::level_set(&f.level_set)
             },
         }
     }

@@ -11,7 +11,6 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use whorl::grid::Transform;
 use whorl::io::vdb::{
     self, GridClass, GridDataRef, MetaValue, Select, VdbGridRef, VdbTransform, WriteOptions,
 };
@@ -126,10 +125,9 @@ pub fn run(a: Args) -> Result<()> {
     pool.install(|| measure(&a))
 }
 
-/// A level set with its index-to-world map.
+/// The level set to measure.
 struct Input {
     ls: LevelSet,
-    transform: Transform,
     /// Whether the colour and part grids hold data (a sampled model).
     attributes: bool,
 }
@@ -144,16 +142,13 @@ fn load(a: &Args) -> Result<Input> {
         };
         let f = super::read_level_set(path, &select)?;
         return Ok(Input {
-            transform: f.transform,
             ls: f.level_set,
             attributes: false,
         });
     }
     let ls = super::render::sample_model(&a.input, a.res, a.voxel_size, a.band)?;
-    let h = ls.voxel_size;
     Ok(Input {
         ls,
-        transform: Transform::new(h, DVec3::ZERO),
         attributes: true,
     })
 }
@@ -163,7 +158,7 @@ fn measure(a: &Args) -> Result<()> {
     let input = load(a)?;
     let t_ls = t0.elapsed().as_secs_f64();
     let ls = &input.ls;
-    if ls.surface.active_voxel_count() == 0 {
+    if ls.surface().active_voxel_count() == 0 {
         bail!("{} has no surface", a.input);
     }
     if let Some(m) = a.min
@@ -184,7 +179,6 @@ fn measure(a: &Args) -> Result<()> {
         &ReportOptions {
             min_thickness: a.min,
             bins: a.bins,
-            origin: input.transform.origin.to_array(),
         },
     );
     let t_rep = t2.elapsed().as_secs_f64();
@@ -208,13 +202,16 @@ fn measure(a: &Args) -> Result<()> {
     let scale = ColorScale::of(&rep);
     if let Some(p) = &a.mesh {
         super::ensure_parent(p)?;
-        let mut mesh = whorl::mesh::extract(&ls.surface, ls.voxel_size, &Default::default());
+        let mut mesh = whorl::mesh::extract_level_set_with(
+            ls,
+            &Default::default(),
+            whorl::mesh::MeshAttributes::NONE,
+        );
         mesh.colors = mesh
             .positions
             .par_iter()
             .map(|q| scale.color(th.at_world(DVec3::from(q.map(|v| v as f64)))))
             .collect();
-        mesh.translate(input.transform.origin.to_array());
         whorl::mesh::write(&mesh, p)?;
         outputs.push(p.display().to_string());
     }
@@ -245,7 +242,7 @@ fn measure(a: &Args) -> Result<()> {
         outputs.push(p.display().to_string());
         let fr = FileReport {
             input: &a.input,
-            origin: input.transform.origin.to_array(),
+            origin: input.ls.transform().origin.to_array(),
             report: &rep,
             timings: Timings {
                 level_set: t_ls,
@@ -268,7 +265,7 @@ fn display_name(input: &str) -> String {
 }
 
 fn write_vdb(path: &Path, input: &Input, th: &Thickness) -> Result<()> {
-    let t = VdbTransform::Uniform(input.transform);
+    let t = VdbTransform::Uniform(input.ls.transform());
     let mut meta = vec![
         ("units".to_string(), MetaValue::String("world".to_string())),
         (
@@ -292,20 +289,20 @@ fn write_vdb(path: &Path, input: &Input, th: &Thickness) -> Result<()> {
     let mut grids = vec![mk(
         "surface",
         GridClass::LevelSet,
-        GridDataRef::Float(&input.ls.surface),
+        GridDataRef::Float(input.ls.surface()),
         &[][..],
     )];
     if input.attributes {
         grids.push(mk(
             "color",
             GridClass::Unknown,
-            GridDataRef::Vec3(&input.ls.color),
+            GridDataRef::Vec3(input.ls.color()),
             &[][..],
         ));
         grids.push(mk(
             "part",
             GridClass::Unknown,
-            GridDataRef::Int(&input.ls.part),
+            GridDataRef::Int(input.ls.part()),
             &[][..],
         ));
     }
@@ -323,11 +320,9 @@ fn preview(a: &Args, input: &Input, th: &Thickness, scale: &ColorScale, path: &P
     use whorl::render::{RenderGrids, RenderOptions, render_grids};
     let colors = surface_colors(&input.ls, th, scale);
     let grids = RenderGrids {
-        surface: &input.ls.surface,
-        transform: input.transform,
         color: Some(&colors),
-        part: Some(&input.ls.part),
         thickness: Some(&th.grid),
+        ..RenderGrids::level_set(&input.ls)
     };
     let opts = RenderOptions {
         width: a.size.0,

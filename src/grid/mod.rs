@@ -72,7 +72,7 @@ pub use domain::SparseDomain;
 pub use internal::{Internal16Ref, Internal32Ref, Tile};
 pub use iter::{LeafIndices, TileEntry};
 pub use leaf::{Leaf, LeafMut};
-pub use level_set::LevelSet;
+pub use level_set::{LevelSet, LevelSetError, LevelSetParts};
 pub use linear::LeafNeighbors;
 pub use mask::{Internal16Mask, Internal32Mask, LeafMask, Mask, MaskOnes};
 pub use transform::Transform;

@@ -6,5 +6,5 @@ mod blocks;
 mod redistance;
 pub mod thickness;
 
-pub use crate::grid::LevelSet;
+pub use crate::grid::{LevelSet, LevelSetError, LevelSetParts};
 pub use redistance::{NarrowBandOptions, narrow_band, narrow_band_blocks, narrow_band_of_grids};

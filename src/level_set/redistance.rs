@@ -213,13 +213,7 @@ fn narrow_band_grids(
             None => {}
         }
     }
-    LevelSet {
-        surface,
-        color: color_out,
-        part: part_out,
-        voxel_size: h,
-        band: bg as f64 / h,
-    }
+    LevelSet::at_origin_unchecked(surface, color_out, part_out, h, bg as f64 / h)
 }
 
 #[cfg(test)]
@@ -273,7 +267,7 @@ mod tests {
         let ls = narrow_band_of_grids(&phi, &color, &part, h, 3.0, &NarrowBandOptions::default());
         let mut worst = 0.0f64;
         let mut count = 0;
-        for leaf in ls.surface.leaves() {
+        for leaf in ls.surface().leaves() {
             for k in leaf.value_mask().iter_ones() {
                 let p = leaf.coord_of(k).as_dvec3() * h;
                 worst = worst.max((leaf.get(k) as f64 - (p.length() - r)).abs() / h);
@@ -282,7 +276,7 @@ mod tests {
         }
         assert!(count > 10_000, "{count} active voxels");
         assert!(worst <= 0.2, "max error {worst} voxel");
-        for (c, p) in ls.color.leaves().zip(ls.part.leaves()) {
+        for (c, p) in ls.color().leaves().zip(ls.part().leaves()) {
             for k in c.value_mask().iter_ones() {
                 // Weighted means of equal values: equal up to rounding.
                 let got = c.get(k);
@@ -309,11 +303,17 @@ mod tests {
                     ..Default::default()
                 },
             );
-            assert!(blocked.surface.leaf_count() > 64, "{name}: several blocks");
-            assert_eq!(blocked.surface.leaf_count(), global.surface.leaf_count());
+            assert!(
+                blocked.surface().leaf_count() > 64,
+                "{name}: several blocks"
+            );
+            assert_eq!(
+                blocked.surface().leaf_count(),
+                global.surface().leaf_count()
+            );
             let mut differ = 0usize;
             let mut max = 0.0f32;
-            for (a, b) in blocked.surface.leaves().zip(global.surface.leaves()) {
+            for (a, b) in blocked.surface().leaves().zip(global.surface().leaves()) {
                 assert_eq!(a.origin(), b.origin());
                 for k in 0..LEAF_SIZE {
                     if a.get(k).to_bits() != b.get(k).to_bits() {
@@ -329,7 +329,7 @@ mod tests {
                 "{name}: {differ} voxels differ, by up to {max}"
             );
             assert!(
-                differ * 1000 <= blocked.surface.active_voxel_count() as usize,
+                differ * 1000 <= blocked.surface().active_voxel_count() as usize,
                 "{name}: {differ} differ"
             );
         }

@@ -2,8 +2,9 @@
 //!
 //! # Entry points
 //! - [`extract`]`(&Grid<f32>, voxel_size, &MeshOptions) -> Mesh`: positions and normals.
-//! - [`extract_level_set`]`(&LevelSet, &MeshOptions) -> Mesh`: also vertex colours from the
-//!   `color` grid and part ids from the `part` grid.
+//! - [`extract_level_set`]`(&LevelSet, &MeshOptions) -> Mesh`: in world coordinates (the
+//!   level set's transform), with vertex colours from the `color` grid and part ids from the
+//!   `part` grid; [`extract_level_set_with`] chooses the attributes.
 //! - [`write()`]`(&Mesh, path)`: `.ply` (binary), `.obj` or `.glb` by extension, atomically.
 //! - [`check()`]: closedness, manifoldness, orientation, Euler characteristic, volume.
 //!
@@ -98,15 +99,46 @@ pub fn extract(grid: &Grid<f32>, voxel_size: f64, opts: &MeshOptions) -> Mesh {
 }
 
 /// The surface of a level set with vertex colours (interpolated along the vertex's edge from
-/// the `color` grid) and part ids (of the nearer end of the edge, from the `part` grid).
+/// the `color` grid) and part ids (of the nearer end of the edge, from the `part` grid), in
+/// world coordinates (placed by the level set's transform).
 pub fn extract_level_set(ls: &LevelSet, opts: &MeshOptions) -> Mesh {
-    extract_with(
-        &ls.surface,
-        ls.voxel_size,
+    extract_level_set_with(ls, opts, MeshAttributes::ALL)
+}
+
+/// Which of a level set's attribute grids give vertex attributes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MeshAttributes {
+    /// Vertex colours from the `color` grid.
+    pub color: bool,
+    /// Part ids from the `part` grid.
+    pub part: bool,
+}
+
+impl MeshAttributes {
+    /// Colour and part.
+    pub const ALL: MeshAttributes = MeshAttributes {
+        color: true,
+        part: true,
+    };
+    /// Positions and normals only.
+    pub const NONE: MeshAttributes = MeshAttributes {
+        color: false,
+        part: false,
+    };
+}
+
+/// The surface of a level set in world coordinates (placed by its transform) with the
+/// attributes `attrs` asks for.
+pub fn extract_level_set_with(ls: &LevelSet, opts: &MeshOptions, attrs: MeshAttributes) -> Mesh {
+    let mut m = extract_with(
+        ls.surface(),
+        ls.voxel_size(),
         opts,
-        Some(&ls.color),
-        Some(&ls.part),
-    )
+        attrs.color.then_some(ls.color()),
+        attrs.part.then_some(ls.part()),
+    );
+    m.translate(ls.transform().origin.to_array());
+    m
 }
 
 /// [`extract`] with optional attribute grids (colour, part), e.g. read from a `.vdb`.

@@ -325,7 +325,7 @@ impl Built {
             Output::Contact(b) => {
                 let c = &b.contact;
                 let t = Transform::new(b.voxel_size, glam::DVec3::ZERO);
-                let density = out.fog.then(|| density_from_level_set(&c.union.surface));
+                let density = out.fog.then(|| density_from_level_set(c.union.surface()));
                 let mut list = contact_grids(c);
                 if let Some(d) = &density {
                     list.push((FOG_NAME, GridClass::FogVolume, GridDataRef::Float(d)));
@@ -517,7 +517,7 @@ impl Prepared {
                             source: Box::new(e),
                         }
                     })?;
-                let u = &b.contact.union.surface;
+                let u = &b.contact.union.surface();
                 let stats = BuildStats {
                     voxel_size: b.voxel_size,
                     band: opts.band,
@@ -558,7 +558,7 @@ impl Prepared {
                 let ls = narrow_band(sampled, &NarrowBandOptions::default());
                 let t_ls = t2.elapsed().as_secs_f64();
                 s.peaks.push(StagePeak::now("level_set"));
-                let active = ls.surface.active_voxel_count();
+                let active = ls.surface().active_voxel_count();
                 if active == 0 {
                     return Err(Error::NoSurface {
                         name: format!("the model {name}"),
@@ -570,12 +570,12 @@ impl Prepared {
                     band: s.sample.band,
                     bbox: Some(s.bbox),
                     active_voxels: active,
-                    leaf_count: ls.surface.leaf_count(),
+                    leaf_count: ls.surface().leaf_count(),
                     primitive_count: s.model.primitive_count(),
                     node_count: s.model.node_count(),
                     counters,
                     dense_evaluations: dense,
-                    surface_mem_bytes: ls.surface.mem_bytes(),
+                    surface_mem_bytes: ls.surface().mem_bytes(),
                     timings: Timings {
                         compile: s.t_compile,
                         bounds: s.t_bounds,

@@ -85,7 +85,7 @@ pub fn sample_pair(
     let a = level_set(&ma, "the first model")?;
     let b = level_set(&mb, "the second model")?;
     for (ls, what) in [(&a, "first"), (&b, "second")] {
-        if ls.surface.active_voxel_count() == 0 {
+        if ls.surface().active_voxel_count() == 0 {
             return Err(Error::NoSurface {
                 name: format!("the {what} model"),
                 voxel_size: opts.voxel_size,
@@ -112,23 +112,23 @@ pub fn contact_grids(c: &Contact) -> Vec<(&'static str, GridClass, GridDataRef<'
         (
             "surface",
             GridClass::LevelSet,
-            GridDataRef::Float(&c.union.surface),
+            GridDataRef::Float(c.union.surface()),
         ),
         (
             "surface_a",
             GridClass::LevelSet,
-            GridDataRef::Float(&c.a.surface),
+            GridDataRef::Float(c.a.surface()),
         ),
         (
             "surface_b",
             GridClass::LevelSet,
-            GridDataRef::Float(&c.b.surface),
+            GridDataRef::Float(c.b.surface()),
         ),
         (
             "color",
             GridClass::Unknown,
-            GridDataRef::Vec3(&c.union.color),
+            GridDataRef::Vec3(c.union.color()),
         ),
-        ("part", GridClass::Unknown, GridDataRef::Int(&c.union.part)),
+        ("part", GridClass::Unknown, GridDataRef::Int(c.union.part())),
     ]
 }

@@ -247,13 +247,13 @@ pub struct RenderGrids<'a> {
 }
 
 impl<'a> RenderGrids<'a> {
-    /// The grids of a level set (voxel (i, j, k) centred at (i, j, k)·h).
+    /// The grids of a level set, placed by its transform.
     pub fn level_set(ls: &'a LevelSet) -> RenderGrids<'a> {
         RenderGrids {
-            surface: &ls.surface,
-            transform: Transform::new(ls.voxel_size, DVec3::ZERO),
-            color: Some(&ls.color),
-            part: Some(&ls.part),
+            surface: ls.surface(),
+            transform: ls.transform(),
+            color: Some(ls.color()),
+            part: Some(ls.part()),
             thickness: None,
         }
     }

@@ -10,7 +10,9 @@ use rayon::prelude::*;
 use crate::grid::coord::{
     LEAF_DIM, LEAF_SIZE, TileLevel, internal16_slot_to_local, internal32_slot_to_local, leaf_origin,
 };
-use crate::grid::{Grid, GridValue, Leaf, LeafMask, Probe, SparseDomain};
+use crate::grid::{
+    Grid, GridValue, Leaf, LeafMask, LevelSet, LevelSetParts, Probe, SparseDomain, Transform,
+};
 
 /// A fixed set of 8³ blocks (leaf index = position in `origins`) and its fast-marching
 /// domain: voxel `o` of block `i` is node `i * 512 + o`.
@@ -151,6 +153,20 @@ pub(super) struct Packed {
 /// leaf (inactive voxels ±`bg`, colour and part zero there), a block wholly inside an inactive
 /// −`bg` 8³ tile, a block wholly outside nothing. Outside the blocks, `tiles` decides: see
 /// [`emit_tiles`].
+impl Packed {
+    /// The packed grids as a level set placed by `transform` (the operations guarantee the
+    /// narrow-band invariant of what they pack).
+    pub fn into_level_set(self, transform: Transform, band: f64) -> LevelSet {
+        LevelSet::new_unchecked(LevelSetParts {
+            surface: self.surface,
+            color: self.color,
+            part: self.part,
+            transform,
+            band,
+        })
+    }
+}
+
 pub(super) fn pack(
     blocks: &Blocks,
     phi: &[f32],

@@ -35,8 +35,8 @@ use rayon::prelude::*;
 
 use super::band::{self, Blocks, TileSources};
 use super::volume::{inside_fraction, volume};
-use super::{CsgOp, Input, OpsError, Placed, align, csg};
-use crate::grid::{LEAF_DIM, LEAF_SIZE, LevelSet};
+use super::{CsgOp, Input, OpsError, align, csg};
+use crate::grid::{LEAF_DIM, LEAF_SIZE, LevelSet, LevelSetParts, Transform};
 
 /// Magnitude given to nodes the distance extension cannot reach (disconnected blocks).
 const FAR: f32 = 1e30;
@@ -156,31 +156,22 @@ pub struct Contact {
     pub report: ContactReport,
 }
 
-/// PCM between two Whorl level sets (voxel (0, 0, 0) at the origin for both); see
-/// [`contact_placed`].
-pub fn contact(a: &LevelSet, b: &LevelSet, opts: &ContactOptions) -> Result<Contact, OpsError> {
-    contact_placed(Placed::at_origin(a), Placed::at_origin(b), opts)
-}
-
-/// PCM between two placed level sets on one lattice (module doc). The outputs are valid
+/// PCM between two level sets on one lattice (module doc). The outputs are valid
 /// narrow bands on `a`'s index space, with the inputs' band widths (the union: the smaller).
 /// Without interpenetration the objects are returned unchanged.
-pub fn contact_placed(
-    a: Placed<'_>,
-    b: Placed<'_>,
-    opts: &ContactOptions,
-) -> Result<Contact, OpsError> {
+pub fn contact(a: &LevelSet, b: &LevelSet, opts: &ContactOptions) -> Result<Contact, OpsError> {
     opts.check()?;
-    let (ia, ib, h) = align(a, b)?;
+    let (ia, ib, t) = align(a, b)?;
+    let h = t.voxel_size;
     let mut report = ContactReport {
-        volume_a_before: volume(a.level_set),
-        volume_b_before: volume(b.level_set),
+        volume_a_before: volume(a),
+        volume_b_before: volume(b),
         ..Default::default()
     };
     let omega = contact_blocks(&ia, &ib);
     if omega.is_empty() {
-        let la = to_level_set(&ia, h);
-        let lb = to_level_set(&ib, h);
+        let la = to_level_set(&ia, t);
+        let lb = to_level_set(&ib, t);
         let union = labelled_union(&la, &lb)?;
         report.volume_a_after = report.volume_a_before;
         report.volume_b_after = report.volume_b_before;
@@ -267,6 +258,7 @@ pub fn contact_placed(
         r: &r,
         near: &near,
         h,
+        t,
     };
     let (mut out_a, mut out_b);
     let mut target = [0.0f64; 2];
@@ -278,7 +270,7 @@ pub fn contact_placed(
         let (fa, fb, _) = ctx.fields(&params);
         out_a = ctx.finish(&fa, &sa, &ia, h);
         out_b = if opts.rigid {
-            to_level_set(&ib, h)
+            to_level_set(&ib, t)
         } else {
             ctx.finish(&fb, &sb, &ib, h)
         };
@@ -316,26 +308,24 @@ pub fn contact_placed(
 }
 
 /// An input as a level set on the common index space.
-fn to_level_set(i: &Input<'_>, h: f64) -> LevelSet {
-    LevelSet {
+fn to_level_set(i: &Input<'_>, t: Transform) -> LevelSet {
+    LevelSet::new_unchecked(LevelSetParts {
         surface: i.surface.clone().into_owned(),
         color: i.color.clone().into_owned(),
         part: i.part.clone().into_owned(),
-        voxel_size: h,
+        transform: t,
         band: i.band,
-    }
+    })
 }
 
 /// The CSG union with part 1 where A decides and 2 where B does.
 fn labelled_union(a: &LevelSet, b: &LevelSet) -> Result<LevelSet, OpsError> {
-    let la = LevelSet {
-        part: a.part.map_values(|_| 1),
-        ..a.clone()
+    let labelled = |ls: &LevelSet, id: i32| {
+        let mut parts = ls.clone().into_parts();
+        parts.part = ls.part().map_values(|_| id);
+        LevelSet::new_unchecked(parts)
     };
-    let lb = LevelSet {
-        part: b.part.map_values(|_| 2),
-        ..b.clone()
-    };
+    let (la, lb) = (labelled(a, 1), labelled(b, 2));
     csg(CsgOp::Union, &la, &lb)
 }
 
@@ -568,6 +558,8 @@ struct Ctx<'a> {
     /// The voxels the construction can change: Ω and r < w.
     near: &'a [u32],
     h: f64,
+    /// The result's transform (the first input's).
+    t: Transform,
 }
 
 impl Ctx<'_> {
@@ -663,13 +655,7 @@ impl Ctx<'_> {
                 combine: &combine,
             },
         );
-        LevelSet {
-            surface: packed.surface,
-            color: packed.color,
-            part: packed.part,
-            voxel_size: h,
-            band: input.band,
-        }
+        packed.into_level_set(self.t, input.band)
     }
 
     /// The narrow band of the union `fu` (part 1 where A decides, 2 where B does).
@@ -748,13 +734,7 @@ impl Ctx<'_> {
                 combine: &combine,
             },
         );
-        LevelSet {
-            surface: packed.surface,
-            color: packed.color,
-            part: packed.part,
-            voxel_size: h,
-            band: band_voxels,
-        }
+        packed.into_level_set(self.t, band_voxels)
     }
 }
 

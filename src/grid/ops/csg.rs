@@ -31,7 +31,7 @@
 use rayon::prelude::*;
 
 use super::band::{self, Blocks, TileSources};
-use super::{OpsError, Placed, align};
+use super::{OpsError, align};
 use crate::grid::{LEAF_SIZE, LevelSet};
 
 /// A CSG operation.
@@ -95,20 +95,15 @@ impl CsgOp {
     }
 }
 
-/// CSG of two Whorl level sets (voxel (0, 0, 0) at the world origin for both). Fails if the
-/// voxel sizes differ. See [`csg_placed`].
-pub fn csg(op: CsgOp, a: &LevelSet, b: &LevelSet) -> Result<LevelSet, OpsError> {
-    csg_placed(op, Placed::at_origin(a), Placed::at_origin(b))
-}
-
-/// CSG of two placed level sets on one lattice (see [`lattice_offset`](super::lattice_offset)).
+/// CSG of two level sets on one lattice (see [`lattice_offset`](super::lattice_offset)).
 ///
-/// The result is a valid narrow band on `a`'s index space (so `a.transform` places it), of
+/// The result is a valid narrow band on `a`'s index space (with `a`'s transform), of
 /// half width the smaller of the two bands. Away from the crease (where the combined field
 /// is provably a distance, see the module doc) its values are the inputs' values exactly;
 /// near the crease they are rebuilt by second-order fast marching.
-pub fn csg_placed(op: CsgOp, a: Placed<'_>, b: Placed<'_>) -> Result<LevelSet, OpsError> {
-    let (ia, ib, h) = align(a, b)?;
+pub fn csg(op: CsgOp, a: &LevelSet, b: &LevelSet) -> Result<LevelSet, OpsError> {
+    let (ia, ib, t) = align(a, b)?;
+    let h = t.voxel_size;
     let band_voxels = ia.band.min(ib.band);
     let bg = ia.bg.min(ib.bg);
     let blocks = Blocks::new(
@@ -171,11 +166,5 @@ pub fn csg_placed(op: CsgOp, a: Placed<'_>, b: Placed<'_>) -> Result<LevelSet, O
             combine: &combine,
         },
     );
-    Ok(LevelSet {
-        surface: packed.surface,
-        color: packed.color,
-        part: packed.part,
-        voxel_size: h,
-        band: band_voxels,
-    })
+    Ok(packed.into_level_set(t, band_voxels))
 }

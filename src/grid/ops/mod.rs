@@ -7,11 +7,11 @@
 //! inside, active voxels exactly |φ| < band·h, inactive leaf voxels ±band·h, inside tiles
 //! −band·h) and whose leaves hold the whole band. Two inputs must share the lattice: equal
 //! voxel sizes (within 1e-9 relative) and origins that differ by whole voxels
-//! ([`lattice_offset`]). Whorl's level sets have voxel (0, 0, 0) at the world origin, so
-//! [`csg()`] and [`contact()`] take them directly; a grid read from a file with its own
-//! transform goes through the `_placed` variants with a [`Placed`] (level set + transform).
-//! The result lives on the first input's index space and transform; the second input is
-//! shifted by the whole-voxel offset between the two.
+//! ([`lattice_offset`]); each level set carries its transform, so a grid read from a file
+//! with its own origin is combined with one built at the world origin as long as their
+//! lattices agree, and two level sets on different lattices are an error. The result lives on
+//! the first input's index space and transform; the second input is shifted by the
+//! whole-voxel offset between the two.
 //!
 //! # Outputs
 //! Valid narrow bands again: the leaves are the union of the inputs' leaves (plus, for
@@ -29,7 +29,7 @@
 use std::borrow::Cow;
 use std::fmt;
 
-use glam::{DVec3, IVec3};
+use glam::IVec3;
 
 use super::{Grid, GridValue, LevelSet, Transform};
 
@@ -39,8 +39,8 @@ pub mod contact;
 pub mod csg;
 pub mod volume;
 
-pub use contact::{Contact, ContactOptions, ContactReport, bulge, contact, contact_placed};
-pub use csg::{CsgOp, csg, csg_placed};
+pub use contact::{Contact, ContactOptions, ContactReport, bulge, contact};
+pub use csg::{CsgOp, csg};
 pub use volume::volume;
 
 /// What can go wrong in an operation between two grids.
@@ -87,56 +87,23 @@ impl fmt::Display for OpsError {
 
 impl std::error::Error for OpsError {}
 
-/// A level set with the transform that places it in the world (voxel (0, 0, 0) at
-/// `transform.origin`). [`LevelSet`] itself carries only the voxel size: Whorl's own level
-/// sets are at the origin ([`Placed::at_origin`]); a grid read from a file brings its own.
-#[derive(Clone, Copy, Debug)]
-pub struct Placed<'a> {
-    /// The level set.
-    pub level_set: &'a LevelSet,
-    /// Its index-to-world map; `transform.voxel_size` must equal `level_set.voxel_size`.
-    pub transform: Transform,
-}
+use super::level_set::same_voxel_size as same_size;
 
-impl<'a> Placed<'a> {
-    /// A level set placed by `transform`.
-    pub fn new(level_set: &'a LevelSet, transform: Transform) -> Self {
-        Self {
-            level_set,
-            transform,
-        }
+/// Checks what an operation needs of an input beyond the type's invariant: a usable transform
+/// and band (a level set made by [`LevelSet::new`] or the crate's algorithms has them).
+fn check(ls: &LevelSet) -> Result<(), OpsError> {
+    let t = ls.transform();
+    if !t.is_valid() {
+        return Err(OpsError::BadTransform(format!(
+            "voxel size {} and origin {:?}",
+            t.voxel_size, t.origin
+        )));
     }
-
-    /// A level set with voxel (0, 0, 0) at the world origin (Whorl's convention).
-    pub fn at_origin(level_set: &'a LevelSet) -> Self {
-        Self::new(level_set, Transform::new(level_set.voxel_size, DVec3::ZERO))
+    let band = ls.band();
+    if !(band.is_finite() && band > 0.0) {
+        return Err(OpsError::BadTransform(format!("band of {band} voxels")));
     }
-
-    fn check(&self) -> Result<(), OpsError> {
-        let t = &self.transform;
-        if !t.is_valid() {
-            return Err(OpsError::BadTransform(format!(
-                "voxel size {} and origin {:?}",
-                t.voxel_size, t.origin
-            )));
-        }
-        if !same_size(t.voxel_size, self.level_set.voxel_size) {
-            return Err(OpsError::BadTransform(format!(
-                "the transform's voxel size {} is not the level set's {}",
-                t.voxel_size, self.level_set.voxel_size
-            )));
-        }
-        let band = self.level_set.band;
-        if !(band.is_finite() && band > 0.0) {
-            return Err(OpsError::BadTransform(format!("band of {band} voxels")));
-        }
-        Ok(())
-    }
-}
-
-/// Whether two voxel sizes are equal within 1e-9 relative.
-fn same_size(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+    Ok(())
 }
 
 /// Largest distance, in voxels, of an origin offset from a whole number that still counts as
@@ -185,11 +152,11 @@ pub(super) struct Input<'a> {
 impl<'a> Input<'a> {
     fn borrowed(ls: &'a LevelSet) -> Self {
         Input {
-            surface: Cow::Borrowed(&ls.surface),
-            color: Cow::Borrowed(&ls.color),
-            part: Cow::Borrowed(&ls.part),
+            surface: Cow::Borrowed(ls.surface()),
+            color: Cow::Borrowed(ls.color()),
+            part: Cow::Borrowed(ls.part()),
             bg: ls.background(),
-            band: ls.band,
+            band: ls.band(),
         }
     }
 
@@ -199,28 +166,24 @@ impl<'a> Input<'a> {
             return Self::borrowed(ls);
         }
         Input {
-            surface: Cow::Owned(band::shift(&ls.surface, d)),
-            color: Cow::Owned(band::shift(&ls.color, d)),
-            part: Cow::Owned(band::shift(&ls.part, d)),
+            surface: Cow::Owned(band::shift(ls.surface(), d)),
+            color: Cow::Owned(band::shift(ls.color(), d)),
+            part: Cow::Owned(band::shift(ls.part(), d)),
             bg: ls.background(),
-            band: ls.band,
+            band: ls.band(),
         }
     }
 }
 
-/// Both inputs on the first one's index space, with the voxel size.
+/// Both inputs on the first one's index space, with the first one's transform (the result's).
 pub(super) fn align<'a>(
-    a: Placed<'a>,
-    b: Placed<'a>,
-) -> Result<(Input<'a>, Input<'a>, f64), OpsError> {
-    a.check()?;
-    b.check()?;
-    let d = lattice_offset(&a.transform, &b.transform)?;
-    Ok((
-        Input::borrowed(a.level_set),
-        Input::shifted(b.level_set, d),
-        a.level_set.voxel_size,
-    ))
+    a: &'a LevelSet,
+    b: &'a LevelSet,
+) -> Result<(Input<'a>, Input<'a>, Transform), OpsError> {
+    check(a)?;
+    check(b)?;
+    let d = lattice_offset(&a.transform(), &b.transform())?;
+    Ok((Input::borrowed(a), Input::shifted(b, d), a.transform()))
 }
 
 /// A grid of one value type moved by a whole-voxel offset (used by tests and tools that need

@@ -21,7 +21,7 @@ pub fn inside_fraction(phi: f32, h: f64) -> f64 {
 /// Volume (world units³) inside the level set: leaf voxels by [`inside_fraction`], inside tiles
 /// (value < 0) whole.
 pub fn volume(ls: &LevelSet) -> f64 {
-    grid_volume(&ls.surface, ls.voxel_size)
+    grid_volume(ls.surface(), ls.voxel_size())
 }
 
 /// [`volume`] of a signed-distance grid with voxel size `h`.

@@ -7,8 +7,8 @@ use super::{
     GridClass, GridData, GridDataRef, VdbError, VdbGrid, VdbGridRef, VdbTransform, WriteOptions,
     write_refs,
 };
-use crate::grid::LevelSet;
 use crate::grid::{Grid, TileLevel};
+use crate::grid::{LevelSet, LevelSetError, LevelSetParts};
 
 /// The name of the fog volume grid.
 pub const FOG_NAME: &str = "density";
@@ -60,25 +60,25 @@ pub fn density_from_level_set(surface: &Grid<f32>) -> Grid<f32> {
 /// [`density_from_level_set`]). The grids are copied; [`write_level_set`] writes without
 /// copying.
 pub fn level_set_grids(ls: &LevelSet, fog: bool) -> Vec<VdbGrid> {
-    let t = VdbTransform::uniform(ls.voxel_size);
+    let t = VdbTransform::Uniform(ls.transform());
     let mut grids = vec![
         VdbGrid::new(
             "surface",
             GridClass::LevelSet,
             t,
-            GridData::Float(ls.surface.clone()),
+            GridData::Float(ls.surface().clone()),
         ),
         VdbGrid::new(
             "color",
             GridClass::Unknown,
             t,
-            GridData::Vec3(ls.color.clone()),
+            GridData::Vec3(ls.color().clone()),
         ),
         VdbGrid::new(
             "part",
             GridClass::Unknown,
             t,
-            GridData::Int(ls.part.clone()),
+            GridData::Int(ls.part().clone()),
         ),
     ];
     if fog {
@@ -86,7 +86,7 @@ pub fn level_set_grids(ls: &LevelSet, fog: bool) -> Vec<VdbGrid> {
             FOG_NAME,
             GridClass::FogVolume,
             t,
-            GridData::Float(density_from_level_set(&ls.surface)),
+            GridData::Float(density_from_level_set(ls.surface())),
         ));
     }
     grids
@@ -95,7 +95,7 @@ pub fn level_set_grids(ls: &LevelSet, fog: bool) -> Vec<VdbGrid> {
 /// The grids Whorl writes for a level set, borrowed: `surface`, `color`, `part`, and
 /// `density` when given, all with the level set's uniform transform.
 fn level_set_refs<'a>(ls: &'a LevelSet, density: Option<&'a Grid<f32>>) -> Vec<VdbGridRef<'a>> {
-    let t = VdbTransform::uniform(ls.voxel_size);
+    let t = VdbTransform::Uniform(ls.transform());
     let mk = |name, class, data| VdbGridRef {
         name,
         class,
@@ -107,10 +107,10 @@ fn level_set_refs<'a>(ls: &'a LevelSet, density: Option<&'a Grid<f32>>) -> Vec<V
         mk(
             "surface",
             GridClass::LevelSet,
-            GridDataRef::Float(&ls.surface),
+            GridDataRef::Float(ls.surface()),
         ),
-        mk("color", GridClass::Unknown, GridDataRef::Vec3(&ls.color)),
-        mk("part", GridClass::Unknown, GridDataRef::Int(&ls.part)),
+        mk("color", GridClass::Unknown, GridDataRef::Vec3(ls.color())),
+        mk("part", GridClass::Unknown, GridDataRef::Int(ls.part())),
     ];
     if let Some(d) = density {
         grids.push(mk(FOG_NAME, GridClass::FogVolume, GridDataRef::Float(d)));
@@ -126,7 +126,7 @@ pub fn write_level_set(
     fog: bool,
     opts: &WriteOptions,
 ) -> Result<(), VdbError> {
-    let density = fog.then(|| density_from_level_set(&ls.surface));
+    let density = fog.then(|| density_from_level_set(ls.surface()));
     let grids = level_set_refs(ls, density.as_ref());
     write_refs(path, &grids, opts)
 }
@@ -190,13 +190,13 @@ impl TiledWriter {
     /// Adds a part: a level set holding only whole internal-16³ nodes (no tile above that
     /// level), all after those of the previous parts in file order.
     pub fn add(&mut self, part: &LevelSet) -> std::io::Result<()> {
-        self.spilled[0].add(&part.surface)?;
-        self.spilled[1].add(&part.color)?;
-        self.spilled[2].add(&part.part)?;
+        self.spilled[0].add(part.surface())?;
+        self.spilled[1].add(part.color())?;
+        self.spilled[2].add(part.part())?;
         if self.fog {
-            self.spilled[3].add(&density_from_level_set(&part.surface))?;
+            self.spilled[3].add(&density_from_level_set(part.surface()))?;
         }
-        self.leaves += part.surface.leaf_count();
+        self.leaves += part.surface().leaf_count();
         Ok(())
     }
 
@@ -214,16 +214,17 @@ impl TiledWriter {
     /// level (the narrow band of [`crate::sample::Plan::coarse_tiles`]: inside tiles of 128³
     /// and 4096³ voxels, no leaf), with the voxel size and band of the parts.
     pub fn finish(mut self, mut coarse: LevelSet) -> Result<(), VdbError> {
+        let (surface, color, part) = coarse.grids_mut();
         for o in self.spilled[0].node16_origins() {
-            coarse.surface.touch_internal16(o);
+            surface.touch_internal16(o);
         }
         for o in self.spilled[1].node16_origins() {
-            coarse.color.touch_internal16(o);
+            color.touch_internal16(o);
         }
         for o in self.spilled[2].node16_origins() {
-            coarse.part.touch_internal16(o);
+            part.touch_internal16(o);
         }
-        let density = self.fog.then(|| density_from_level_set(&coarse.surface));
+        let density = self.fog.then(|| density_from_level_set(coarse.surface()));
         let grids = level_set_refs(&coarse, density.as_ref());
         super::write::write_spilled(&self.path, &grids, &mut self.spilled, &self.opts)
     }
@@ -293,7 +294,7 @@ pub struct LevelSetFile {
     /// The level set. Attribute grids the file does not have (or that were not asked for)
     /// are zero on the surface's topology.
     pub level_set: LevelSet,
-    /// The surface grid's index-to-world map.
+    /// The surface grid's index-to-world map (the level set's own, `level_set.transform()`).
     pub transform: crate::grid::Transform,
     /// The surface grid's name.
     pub grid: String,
@@ -384,6 +385,18 @@ pub enum LevelSetReadError {
         name: String,
         /// The background found.
         background: f32,
+    },
+    /// The transform's voxel size or origin is not finite and positive, or an attribute grid
+    /// is not on the surface's topology.
+    #[error("the grid \"{name}\" of {path} is not a usable level set: {source}")]
+    Invalid {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The grid.
+        name: String,
+        /// What is wrong.
+        #[source]
+        source: crate::grid::LevelSetError,
     },
 }
 
@@ -512,15 +525,33 @@ pub fn level_set_from_file(
         Some(GridData::Int(p)) => Some(p),
         _ => None,
     };
+    let invalid = |name: &str, source| LevelSetReadError::Invalid {
+        path: path.to_path_buf(),
+        name: name.to_string(),
+        source,
+    };
+    if !t.is_valid() {
+        let source = LevelSetError::Transform {
+            voxel_size: t.voxel_size,
+            origin: t.origin.to_array(),
+        };
+        return Err(invalid(&name, source));
+    }
+    if color.as_ref().is_some_and(|c| !surface.same_leaf_layout(c)) {
+        return Err(invalid("color", LevelSetError::Topology("colour")));
+    }
+    if part.as_ref().is_some_and(|p| !surface.same_leaf_layout(p)) {
+        return Err(invalid("part", LevelSetError::Topology("part")));
+    }
     let (has_color, has_part) = (color.is_some(), part.is_some());
     let h = t.voxel_size;
-    let level_set = LevelSet {
+    let level_set = LevelSet::new_unchecked(LevelSetParts {
         color: color.unwrap_or_else(|| surface.topology_copy([0.0f32; 3])),
         part: part.unwrap_or_else(|| surface.topology_copy(0i32)),
         surface,
-        voxel_size: h,
+        transform: t,
         band: bg as f64 / h,
-    };
+    });
     Ok(LevelSetFile {
         level_set,
         transform: t,

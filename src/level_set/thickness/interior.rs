@@ -32,9 +32,9 @@ pub(super) struct Interior {
 /// Builds the interior domain of `ls` and marches inward from the band, as far as `reach`
 /// voxels (∞: until the interior is exhausted).
 pub(super) fn interior_distance(ls: &LevelSet, reach: f32) -> Interior {
-    let surface = &ls.surface;
-    let inv_h = (1.0 / ls.voxel_size) as f32;
-    let band = ls.band as f32;
+    let surface = &ls.surface();
+    let inv_h = (1.0 / ls.voxel_size()) as f32;
+    let band = ls.band() as f32;
     let mut dist = Grid::new(-band);
 
     // Inside tiles first (as far tiles), then the leaves that replace parts of them.

@@ -155,6 +155,8 @@ pub struct Thickness {
     pub grid: Grid<f32>,
     /// Voxel size h of the level set.
     pub voxel_size: f64,
+    /// The level set's index-to-world map (its voxel size is `voxel_size`).
+    pub transform: crate::grid::Transform,
     /// The saturation bound (`max_thickness`), world units, if a limit was set.
     pub saturation: Option<f32>,
     /// The surface points, in VDB file order of their leaves.
@@ -222,9 +224,9 @@ impl Thickness {
         best.map(|(_, m)| m)
     }
 
-    /// The measure at a world point (voxel (i, j, k) centred at (i, j, k)·h).
+    /// The measure at a world point (placed by the level set's transform).
     pub fn at_world(&self, p: DVec3) -> Option<Measure> {
-        self.at_index((p / self.voxel_size).as_vec3())
+        self.at_index(((p - self.transform.origin) / self.voxel_size).as_vec3())
     }
 }
 
@@ -251,7 +253,7 @@ pub enum ThicknessError {
 
 /// Measures the local thickness of `ls` (see the module doc).
 pub fn thickness(ls: &LevelSet, opts: &ThicknessOptions) -> Result<Thickness, ThicknessError> {
-    let h = ls.voxel_size;
+    let h = ls.voxel_size();
     if let Some(m) = opts.max_thickness
         && !(m.is_finite() && m > 0.0)
     {
@@ -369,6 +371,7 @@ pub fn thickness(ls: &LevelSet, opts: &ThicknessOptions) -> Result<Thickness, Th
     Ok(Thickness {
         grid,
         voxel_size: h,
+        transform: ls.transform(),
         saturation: bound,
         surface,
         stats,
@@ -382,7 +385,7 @@ fn surface_points(
     painted: &paint::Painted,
     h: f32,
 ) -> Vec<SurfacePoint> {
-    let surface = &ls.surface;
+    let surface = &ls.surface();
     let per_leaf: Vec<Vec<SurfacePoint>> = (0..dist.leaf_count())
         .into_par_iter()
         .map_init(

@@ -21,9 +21,6 @@ pub struct ReportOptions {
     pub min_thickness: Option<f64>,
     /// About how many histogram bins (the width is rounded up to 1, 2, 2.5 or 5 × 10ⁿ). Default 40.
     pub bins: usize,
-    /// World position of voxel (0, 0, 0), for the places in the report (default the origin;
-    /// a level set read from a file may have another).
-    pub origin: [f64; 3],
 }
 
 impl Default for ReportOptions {
@@ -31,7 +28,6 @@ impl Default for ReportOptions {
         ReportOptions {
             min_thickness: None,
             bins: 40,
-            origin: [0.0; 3],
         }
     }
 }
@@ -269,7 +265,7 @@ pub fn report(t: &Thickness, opts: &ReportOptions) -> Report {
     // Thin regions.
     let (area_below_min, thin_regions) = match opts.min_thickness {
         Some(min) => {
-            let regions = thin_regions(t, min, opts.origin);
+            let regions = thin_regions(t, min);
             (Some(regions.iter().map(|r| r.area).sum()), regions)
         }
         None => (None, Vec::new()),
@@ -306,9 +302,10 @@ pub fn report(t: &Thickness, opts: &ReportOptions) -> Report {
 }
 
 /// 26-connected components of the measured surface points thinner than `min`; places in
-/// world units, voxel (0, 0, 0) at `origin`.
-pub fn thin_regions(t: &Thickness, min: f64, origin: [f64; 3]) -> Vec<ThinRegion> {
+/// world units (placed by the measured level set's transform).
+pub fn thin_regions(t: &Thickness, min: f64) -> Vec<ThinRegion> {
     let h = t.voxel_size;
+    let origin = t.transform.origin.to_array();
     let thin: Vec<usize> = (0..t.surface.len())
         .filter(|&i| !t.surface[i].saturated && (t.surface[i].thickness as f64) < min)
         .collect();

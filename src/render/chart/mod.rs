@@ -81,9 +81,9 @@ impl ColorScale {
 /// Colours at the surface's active voxels: the thickness half a voxel inside the surface,
 /// along the normal.
 pub fn surface_colors(ls: &LevelSet, th: &Thickness, scale: &ColorScale) -> Grid<[f32; 3]> {
-    let mut colors = ls.surface.topology_copy([0.0f32; 3]);
-    let inv_h = (1.0 / ls.voxel_size) as f32;
-    let surface = &ls.surface;
+    let mut colors = ls.surface().topology_copy([0.0f32; 3]);
+    let inv_h = (1.0 / ls.voxel_size()) as f32;
+    let surface = &ls.surface();
     colors.par_leaves_mut().enumerate().for_each_init(
         || surface.accessor(),
         |acc, (li, mut leaf)| {
