@@ -1,6 +1,6 @@
 //! `whorl contact A.vdb B.vdb -o OUT.vdb [--width W] [--alpha A] [--rigid]
 //! [--preserve-volume]`: precise contact modelling between two level sets (library:
-//! [`whorl::ops::contact_placed`]).
+//! [`whorl::ops::contact`]).
 
 use std::path::PathBuf;
 

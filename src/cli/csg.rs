@@ -1,5 +1,5 @@
 //! `whorl csg union|intersection|difference A.vdb B.vdb -o OUT.vdb`: CSG of two level sets on
-//! one lattice (library: [`whorl::ops::csg_placed`]). Also the `.vdb` reading and
+//! one lattice (library: [`whorl::ops::csg`]). Also the `.vdb` reading and
 //! writing that `whorl contact` shares.
 
 use std::path::{Path, PathBuf};
