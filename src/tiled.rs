@@ -13,7 +13,7 @@
 //! leaf and grid, 1 KiB per internal-16³ node), and one tile's sampler and narrow-band
 //! arrays with their halo. Peak memory per cell is estimated by [`BYTES_PER_CELL`].
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 use std::time::Instant;
 
 use glam::IVec3;
@@ -101,6 +101,59 @@ fn keep_own<T: GridValue>(grid: &mut Grid<T>, own: &HashSet<IVec3>) {
     }
 }
 
+/// One tile built: its level set (only its own internal-16³ nodes) and what it cost.
+#[derive(Debug)]
+pub struct Tile {
+    /// The tile's own 128³ blocks of the level set, as in the whole build.
+    pub level_set: LevelSet,
+    /// The sampler's counters of the tile's own cells (halo work not counted).
+    pub counters: Counters,
+    /// Leaves of the tile's sampled grid (own leaves and halo).
+    pub sampled_leaves: usize,
+    /// Seconds sampling.
+    pub sample_seconds: f64,
+    /// Seconds in the narrow band.
+    pub level_set_seconds: f64,
+}
+
+/// Builds the tile of the cells `own` (indices into [`Plan::cells`], consecutive in
+/// [`file_order`]): samples them with their halo, marches the narrow band of their blocks and
+/// keeps only their own internal-16³ nodes. `cells` are the plan's cells and `index` is
+/// [`Plan::cell_index`].
+pub fn build_tile(
+    model: &Model,
+    plan: &Plan,
+    nb: &NarrowBandOptions,
+    cells: &[IVec3],
+    index: &HashMap<IVec3, usize>,
+    own: &[usize],
+) -> Tile {
+    let t = Instant::now();
+    let s = plan.sample_tile(model, own, index);
+    let sample_seconds = t.elapsed().as_secs_f64();
+    let counters = s.counters.clone();
+    let t = Instant::now();
+    let sampled_leaves = s.phi.leaf_count();
+    let own_set: HashSet<IVec3> = own.iter().map(|&i| cells[i]).collect();
+    let mut ls: LevelSet = narrow_band_blocks(s, nb, &own_set);
+    // Already so; kept as a guard of the writer's order.
+    keep_own(&mut ls.surface, &own_set);
+    keep_own(&mut ls.color, &own_set);
+    keep_own(&mut ls.part, &own_set);
+    Tile {
+        level_set: ls,
+        counters,
+        sampled_leaves,
+        sample_seconds,
+        level_set_seconds: t.elapsed().as_secs_f64(),
+    }
+}
+
+/// Estimated peak bytes of building one tile of `cells` cells (see [`tile_blocks_for`]).
+pub fn tile_peak_estimate(cells: usize) -> u64 {
+    BASE_BYTES + cells as u64 * 3 * BYTES_PER_CELL
+}
+
 /// Builds `plan` tile by tile (`tile_blocks` cells per tile) into `writer`, then writes the
 /// file. The bytes are those of [`crate::io::vdb::write_level_set`] on the untiled
 /// [`narrow_band`] of [`crate::sample::sample`]. `on_tile(done, total)` is called after each
@@ -124,22 +177,15 @@ pub fn build_tiled(
     };
     let total = order.len().div_ceil(tile_blocks);
     for own in order.chunks(tile_blocks) {
+        let tile = build_tile(model, plan, nb, &cells, &index, own);
+        st.sample_seconds += tile.sample_seconds;
+        st.level_set_seconds += tile.level_set_seconds;
+        st.counters.add(&tile.counters);
+        st.max_tile_leaves = st.max_tile_leaves.max(tile.sampled_leaves);
+        let ls = tile.level_set;
         let t = Instant::now();
-        let s = plan.sample_tile(model, own, &index);
-        st.sample_seconds += t.elapsed().as_secs_f64();
-        st.counters.add(&s.counters);
-        let t = Instant::now();
-        st.max_tile_leaves = st.max_tile_leaves.max(s.phi.leaf_count());
-        let own_set: HashSet<IVec3> = own.iter().map(|&i| cells[i]).collect();
-        let mut ls: LevelSet = narrow_band_blocks(s, nb, &own_set);
-        // Already so; kept as a guard of the writer's order.
-        keep_own(&mut ls.surface, &own_set);
-        keep_own(&mut ls.color, &own_set);
-        keep_own(&mut ls.part, &own_set);
-        st.level_set_seconds += t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        st.active_voxels += ls.surface.active_voxel_count();
-        st.leaf_count += ls.surface.leaf_count();
+        st.active_voxels += ls.surface().active_voxel_count();
+        st.leaf_count += ls.surface().leaf_count();
         writer.add(&ls)?;
         st.write_seconds += t.elapsed().as_secs_f64();
         st.tiles += 1;
@@ -147,7 +193,7 @@ pub fn build_tiled(
     }
     let t = Instant::now();
     let coarse = narrow_band(plan.coarse_tiles(), nb);
-    st.active_voxels += coarse.surface.active_voxel_count();
+    st.active_voxels += coarse.surface().active_voxel_count();
     st.topology_bytes = writer.topology_bytes();
     writer.finish(coarse)?;
     st.write_seconds += t.elapsed().as_secs_f64();

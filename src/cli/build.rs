@@ -14,8 +14,9 @@ use whorl::sample::{Counters, DEFAULT_BAND};
 /// Options of `whorl build`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A built-in model name (see `whorl models`) or a .ron scene.
-    pub model: String,
+    /// A built-in model name (see `whorl models`) or a .ron scene (not with --plan).
+    #[arg(required_unless_present = "plan")]
+    pub model: Option<String>,
     /// Voxels along the longest side of the model's surface bounding box.
     #[arg(long, default_value_t = 256, conflicts_with = "voxel_size")]
     pub res: u32,
@@ -70,6 +71,17 @@ pub struct Args {
     /// Always build in tiles of K 128³ blocks (for tests; the output is the same bytes).
     #[arg(long, value_name = "K", requires = "output", value_parser = clap::value_parser!(u64).range(1..=1 << 30))]
     pub tile_blocks: Option<u64>,
+    /// Build tiles of this plan (`whorl plan`) into one part file (with --tiles and
+    /// --part-out); the model and options are the plan's.
+    #[arg(long, value_name = "plan.json", requires_all = ["tiles", "part_out"],
+          conflicts_with_all = ["model", "voxel_size", "params", "param_file", "output", "preview", "mesh", "max_memory", "tile_blocks"])]
+    pub plan: Option<PathBuf>,
+    /// The plan's tiles to build: A..B (B excluded), A..=B, or A.
+    #[arg(long, value_name = "A..B", requires = "plan", value_parser = super::plan::parse_tiles)]
+    pub tiles: Option<std::ops::Range<usize>>,
+    /// The folder of the part file (`part-AAAAAA-BBBBBB.wpart`).
+    #[arg(long, value_name = "DIR", requires = "plan")]
+    pub part_out: Option<PathBuf>,
 }
 
 /// Parses a memory size: a number (decimals allowed) with an optional K, M, G or T (powers
@@ -204,6 +216,9 @@ struct PairReport<'a> {
 /// Runs the build.
 pub fn run(a: Args) -> Result<()> {
     let pool = super::thread_pool(a.threads)?;
+    if let (Some(plan), Some(tiles), Some(dir)) = (&a.plan, &a.tiles, &a.part_out) {
+        return pool.install(|| super::plan::build(plan, tiles.clone(), dir, a.report.as_deref()));
+    }
     pool.install(|| build(&a))
 }
 
@@ -222,8 +237,9 @@ fn options(a: &Args) -> BuildOptions {
 }
 
 fn build(a: &Args) -> Result<()> {
+    let model = a.model.as_deref().unwrap_or_default();
     super::check_outputs(|o| {
-        o.maybe_input("the model", super::model_file(&a.model))
+        o.maybe_input("the model", super::model_file(model))
             .maybe_input("the parameter file", a.param_file.as_ref())
             .maybe_output("-o", a.output.as_ref(), &[])
             .maybe_output("--report", a.report.as_ref(), &[])
@@ -231,7 +247,7 @@ fn build(a: &Args) -> Result<()> {
             .maybe_output("--mesh", a.mesh.as_ref(), super::MESH_FORMATS);
     })?;
     let t0 = Instant::now();
-    let spec = super::model_spec(&a.model, a.seed, a.param_file.as_deref(), &a.params)?;
+    let spec = super::model_spec(model, a.seed, a.param_file.as_deref(), &a.params)?;
     let prepared = prepare(&spec, &options(a)).map_err(|e| match e {
         pipeline::Error::Tiling(m) if a.tile_blocks.is_some() => {
             anyhow::anyhow!("--tile-blocks: {m}")
@@ -316,7 +332,7 @@ fn build(a: &Args) -> Result<()> {
         );
         if let Some(path) = &a.report {
             let report = PairReport {
-                model: &a.model,
+                model,
                 resolution,
                 voxel_size: stats.voxel_size,
                 band_voxels: a.band,

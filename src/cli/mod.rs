@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 use whorl::io::vdb::{LevelSetFile, Select};
 use whorl::pipeline::{ModelParams, ModelSpec};
 
+mod assemble;
 mod batch;
 mod build;
 mod contact;
@@ -18,6 +19,7 @@ mod figures;
 mod info;
 mod mesh;
 mod models;
+mod plan;
 mod render;
 mod scene;
 mod thickness;
@@ -57,6 +59,11 @@ pub enum Command {
     Batch(batch::Args),
     /// Render the chapter's figures, one PNG per figure (its stages side by side).
     Figures(figures::Args),
+    /// Plan a distributed build: the tiles (runs of 128³ blocks) and the hash that fixes the
+    /// bytes (then `whorl build --plan` per tile range and `whorl assemble`).
+    Plan(plan::Args),
+    /// Check the parts of a distributed build and write the .vdb (the untiled build's bytes).
+    Assemble(assemble::Args),
 }
 
 /// Runs the parsed command line.
@@ -73,6 +80,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Mesh(a) => mesh::run(a),
         Command::Batch(a) => batch::run(a),
         Command::Figures(a) => figures::run(a),
+        Command::Plan(a) => plan::run(a),
+        Command::Assemble(a) => assemble::run(a),
     }
 }
 

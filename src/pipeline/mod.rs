@@ -9,12 +9,17 @@
 
 pub mod pair;
 mod spec;
+pub mod tiles;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub use pair::{ContactBuild, contact_grids, pair_options, sample_pair};
 pub use spec::{ModelParams, ModelSpec, PARAMETRIC, Resolved};
+pub use tiles::{
+    AssembleStats, BuiltPart, PlanModel, PlanOptions, PlanTile, TilePlan, TilesError, assemble,
+    build_part, plan,
+};
 
 use crate::blobtree::{Aabb, CompileError, Model};
 use crate::grid::{LevelSet, Transform};

@@ -187,6 +187,27 @@ impl TiledWriter {
         Ok(w)
     }
 
+    /// A writer of `path` whose parts were encoded elsewhere (the part files of a
+    /// distributed build): one [`super::write::Spilled`] per grid (`surface`, `color`,
+    /// `part`, and `density` with `fog`), with their spill files (removed with the writer).
+    pub(crate) fn from_spilled(
+        path: &Path,
+        fog: bool,
+        opts: &WriteOptions,
+        spill_paths: Vec<std::path::PathBuf>,
+        spilled: Vec<super::write::Spilled>,
+        leaves: usize,
+    ) -> TiledWriter {
+        TiledWriter {
+            path: path.to_path_buf(),
+            fog,
+            opts: opts.clone(),
+            spill_paths,
+            spilled,
+            leaves,
+        }
+    }
+
     /// Adds a part: a level set holding only whole internal-16³ nodes (no tile above that
     /// level), all after those of the previous parts in file order.
     pub fn add(&mut self, part: &LevelSet) -> std::io::Result<()> {

@@ -37,6 +37,7 @@ mod cursor;
 mod level_set;
 mod meta;
 mod read;
+mod tiled_part;
 mod transform;
 mod value;
 mod values;
@@ -53,6 +54,10 @@ pub use level_set::{
 };
 pub use meta::MetaValue;
 pub use read::{read, read_bytes};
+pub use tiled_part::{
+    Assembler, MAX_STATS_WORDS, PART_END, PART_HEADER_LEN, PART_MAGIC, PART_TRAILER_LEN,
+    PART_VERSION, PartError, PartFile, PartHeader, PartWriter, TileMeta,
+};
 pub use transform::VdbTransform;
 pub use write::{write, write_bytes, write_refs, write_to};
 

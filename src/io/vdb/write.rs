@@ -512,25 +512,32 @@ impl Spilled {
     /// file order and hold nothing above the internal-16³ level but its nodes' parents; its
     /// background is the whole grid's).
     pub(crate) fn add<T: VdbValue>(&mut self, part: &Grid<T>) -> io::Result<()> {
-        let bg = part.background();
-        let mut buf = EncodeBuffers::default();
-        let mut slots = Vec::new();
-        for n32 in part.root_children() {
-            for (_, n16) in n32.children() {
-                let mut bytes = Vec::new();
-                write_node16(
-                    &mut bytes, &n16, bg, self.flags, self.half, &mut buf, &mut slots,
-                )?;
-                self.node16.push((n16.origin(), bytes));
-            }
-        }
         let mut w = io::BufWriter::new(&mut self.buffers);
-        write_buffers(&mut w, part, self.flags, self.half, &mut buf)?;
+        encode_nodes(part, self.flags, self.half, &mut self.node16, &mut w)?;
         w.flush()?;
         drop(w);
         self.bbox = union_bbox(self.bbox, part.active_bbox());
         self.active_voxels += part.active_voxel_count();
         Ok(())
+    }
+
+    /// A part list already encoded (by [`encode_nodes`], e.g. read back from part files):
+    /// `node16` in file order, their leaf buffers in `buffers` (read from its start), and
+    /// the active bounding box and voxel count of what they hold.
+    pub(crate) fn from_encoded(
+        node16: Vec<(IVec3, Vec<u8>)>,
+        buffers: std::fs::File,
+        bbox: Option<(IVec3, IVec3)>,
+        active_voxels: u64,
+        opts: &WriteOptions,
+        is_real: bool,
+    ) -> Spilled {
+        Spilled {
+            node16,
+            bbox,
+            active_voxels,
+            ..Spilled::new(buffers, opts, is_real)
+        }
     }
 
     /// Origins of the internal-16³ nodes added, in file order.
@@ -542,6 +549,29 @@ impl Spilled {
     pub(crate) fn topology_bytes(&self) -> usize {
         self.node16.iter().map(|(_, b)| b.len() + 24).sum()
     }
+}
+
+/// Encodes every internal-16³ node of `part` as [`Spilled::add`] does: each node's topology
+/// bytes (with its origin) onto `node16`, and its leaves' buffers to `buffers`, with the
+/// flags (`WriteOptions::compression`) and `half` (for real-valued grids) of the file.
+pub(crate) fn encode_nodes<T: VdbValue, W: Write>(
+    part: &Grid<T>,
+    flags: u32,
+    half: bool,
+    node16: &mut Vec<(IVec3, Vec<u8>)>,
+    buffers: &mut W,
+) -> io::Result<()> {
+    let bg = part.background();
+    let mut buf = EncodeBuffers::default();
+    let mut slots = Vec::new();
+    for n32 in part.root_children() {
+        for (_, n16) in n32.children() {
+            let mut bytes = Vec::new();
+            write_node16(&mut bytes, &n16, bg, flags, half, &mut buf, &mut slots)?;
+            node16.push((n16.origin(), bytes));
+        }
+    }
+    write_buffers(buffers, part, flags, half, &mut buf)
 }
 
 /// Writes `skeletons` (see [`Spilled`]) with their parts `spilled` (one per grid) to `path`,
