@@ -452,7 +452,12 @@ fn replan(plan: &TilePlan) -> Result<Box<Single>, TilesError> {
     };
     let known = plan.voxel_size.is_finite().then_some(plan.voxel_size);
     let (fresh, single) = make_plan(&plan.model, &opts, known)?;
-    if fresh.hash != plan.hash {
+    // The stored tiles and figures must be the ones the hash covers, too.
+    let same = fresh.tiles == plan.tiles
+        && fresh.cell_count == plan.cell_count
+        && fresh.name == plan.name
+        && fresh.voxel_size.to_bits() == plan.voxel_size.to_bits();
+    if fresh.hash != plan.hash || !same {
         return Err(TilesError::Mismatch {
             plan: plan.hash.clone(),
             this: fresh.hash,
