@@ -19,6 +19,18 @@ use whorl::render::RenderGrids;
 use crate::errors;
 use crate::model::spec_of;
 
+/// A point or vector as a Python tuple.
+pub type V3 = (f64, f64, f64);
+
+/// A world point as a Python tuple.
+pub fn v3(p: DVec3) -> V3 {
+    (p.x, p.y, p.z)
+}
+
+fn i3(p: IVec3) -> (i32, i32, i32) {
+    (p.x, p.y, p.z)
+}
+
 /// The most voxels `LevelSet.to_numpy` makes into one dense array (2^28: 1 GiB of float32).
 pub const MAX_DENSE_VOXELS: u64 = 1 << 28;
 
@@ -77,6 +89,13 @@ impl PyLevelSet {
             part: self.has_part.then(|| ls.part()),
             thickness: None,
         }
+    }
+
+    fn active_index_box(&self) -> Option<([i32; 3], [i32; 3])> {
+        self.level_set()
+            .surface()
+            .active_bbox()
+            .map(|(lo, hi)| (lo.to_array(), hi.to_array()))
     }
 
     fn build_stats(&self) -> Option<&BuildStats> {
@@ -219,12 +238,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &BuildStats) -> PyResult<Bound<'py, PyDic
     d.set_item("dense_evaluations", s.dense_evaluations)?;
     d.set_item("surface_mem_bytes", s.surface_mem_bytes)?;
     d.set_item("field_evaluations", s.counters.field_evaluations)?;
-    let bbox = s.bbox.map(|b| {
-        (
-            [b.min.x as f64, b.min.y as f64, b.min.z as f64],
-            [b.max.x as f64, b.max.y as f64, b.max.z as f64],
-        )
-    });
+    let bbox = s.bbox.map(|b| (v3(b.min.as_dvec3()), v3(b.max.as_dvec3())));
     d.set_item("bbox", bbox)?;
     let t = PyDict::new(py);
     t.set_item("compile", s.timings.compile)?;
@@ -502,7 +516,7 @@ pub fn dense_array<'py, T: GridValue + Flat, const N: usize>(
     transform: Transform,
     bbox: Option<([i32; 3], [i32; 3])>,
     flat: impl Fn(T) -> [<T as Flat>::Item; N] + Sync + Send,
-) -> PyResult<(Bound<'py, PyAny>, [f64; 3])> {
+) -> PyResult<(Bound<'py, PyAny>, V3)> {
     let (lo, hi) = index_box(grid, bbox)?;
     let v = py.detach(|| dense(grid, lo, hi, flat));
     let n = hi - lo + IVec3::ONE;
@@ -512,7 +526,7 @@ pub fn dense_array<'py, T: GridValue + Flat, const N: usize>(
     }
     let arr = PyArray1::from_vec(py, v).reshape(shape)?.into_any();
     let o = transform.origin + lo.as_dvec3() * transform.voxel_size;
-    Ok((arr, o.to_array()))
+    Ok((arr, v3(o)))
 }
 
 #[pymethods]
@@ -537,8 +551,8 @@ impl PyLevelSet {
 
     /// World position of the centre of voxel (0, 0, 0).
     #[getter]
-    fn origin(&self) -> [f64; 3] {
-        self.transform.origin.to_array()
+    fn origin(&self) -> V3 {
+        v3(self.transform.origin)
     }
 
     /// The name (of the model built, or of the grid read).
@@ -561,21 +575,21 @@ impl PyLevelSet {
 
     /// The inclusive index box of the active voxels, `((i, j, k), (i, j, k))`, or None.
     #[getter]
-    fn index_bbox(&self) -> Option<([i32; 3], [i32; 3])> {
+    fn index_bbox(&self) -> Option<((i32, i32, i32), (i32, i32, i32))> {
         self.level_set()
             .surface()
             .active_bbox()
-            .map(|(lo, hi)| (lo.to_array(), hi.to_array()))
+            .map(|(lo, hi)| (i3(lo), i3(hi)))
     }
 
     /// The world box of the active voxels' centres, `((x, y, z), (x, y, z))`, or None.
     #[getter]
-    fn bbox(&self) -> Option<([f64; 3], [f64; 3])> {
+    fn bbox(&self) -> Option<(V3, V3)> {
         let t = self.transform;
         self.level_set().surface().active_bbox().map(|(lo, hi)| {
             (
-                (t.origin + lo.as_dvec3() * t.voxel_size).to_array(),
-                (t.origin + hi.as_dvec3() * t.voxel_size).to_array(),
+                v3(t.origin + lo.as_dvec3() * t.voxel_size),
+                v3(t.origin + hi.as_dvec3() * t.voxel_size),
             )
         })
     }
@@ -616,17 +630,17 @@ impl PyLevelSet {
         py: Python<'py>,
         grid: &str,
         bbox: Option<([i32; 3], [i32; 3])>,
-    ) -> PyResult<(Bound<'py, PyAny>, [f64; 3])> {
+    ) -> PyResult<(Bound<'py, PyAny>, V3)> {
         let ls = self.level_set();
         let t = self.transform;
         match grid {
             "surface" => dense_array(py, ls.surface(), t, bbox, |v| [v]),
             "color" => {
-                let bbox = bbox.or_else(|| self.index_bbox());
+                let bbox = bbox.or_else(|| self.active_index_box());
                 dense_array(py, ls.color(), t, bbox, |v| v)
             }
             "part" => {
-                let bbox = bbox.or_else(|| self.index_bbox());
+                let bbox = bbox.or_else(|| self.active_index_box());
                 dense_array(py, ls.part(), t, bbox, |v| [v])
             }
             other => Err(grid_name(other)),

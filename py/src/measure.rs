@@ -9,7 +9,7 @@ use whorl::grid::Transform;
 use whorl::level_set::thickness::{ReportOptions, Thickness, ThicknessOptions};
 
 use crate::errors;
-use crate::level_set::{PyLevelSet, dense_array, in_pool, leaves_dict};
+use crate::level_set::{PyLevelSet, V3, dense_array, in_pool, leaves_dict};
 
 /// A wall-thickness measurement: the local thickness (diameter of the largest inside ball
 /// containing the point) of every interior voxel and surface point, world units.
@@ -84,7 +84,7 @@ impl PyThickness {
         let r = py
             .import("json")?
             .call_method1("loads", (self.report.as_str(),))?;
-        r.set_item("origin", self.transform.origin.to_array())?;
+        r.set_item("origin", self.transform.origin.to_array().to_vec())?;
         Ok(r)
     }
 
@@ -175,7 +175,7 @@ impl PyThickness {
         &self,
         py: Python<'py>,
         bbox: Option<([i32; 3], [i32; 3])>,
-    ) -> PyResult<(Bound<'py, PyAny>, [f64; 3])> {
+    ) -> PyResult<(Bound<'py, PyAny>, V3)> {
         dense_array(py, &self.th.grid, self.transform, bbox, |v| [v])
     }
 

@@ -14,6 +14,7 @@ use whorl::blobtree::{Batch, Evaluator, Model, Node, Want};
 use whorl::pipeline::{ModelParams, ModelSpec, Resolved};
 
 use crate::errors;
+use crate::level_set::{V3, v3};
 use crate::nodes::PyNode;
 
 /// A model: what `whorl.build` builds. Make one with `Model(node)`, `Model.builtin(name)`
@@ -247,7 +248,7 @@ impl PyModel {
     /// `((xmin, ymin, zmin), (xmax, ymax, zmax))`, exceeding it by at most `tolerance` per
     /// side (default: 1/4096 of the surface's size).
     #[pyo3(signature = (tolerance=None))]
-    fn bounds(&self, py: Python<'_>, tolerance: Option<f64>) -> PyResult<([f64; 3], [f64; 3])> {
+    fn bounds(&self, py: Python<'_>, tolerance: Option<f64>) -> PyResult<(V3, V3)> {
         if let Some(t) = tolerance
             && !(t.is_finite() && t > 0.0)
         {
@@ -270,8 +271,7 @@ impl PyModel {
                 whorl::sample::model_box(m, tol)
             })
             .map_err(|e| errors::build(format!("{}: {}", self.name, errors::chain(&e))))?;
-        let v = |p: Vec3A| [p.x as f64, p.y as f64, p.z as f64];
-        Ok((v(b.min), v(b.max)))
+        Ok((v3(b.min.as_dvec3()), v3(b.max.as_dvec3())))
     }
 
     /// The field at each point of an (N, 3) array (inside where > 0.5): N float32 values.

@@ -21,7 +21,7 @@ def test_properties(ls):
     assert ls.name == "two"
     assert ls.band == 3.0 and ls.voxel_size > 0
     assert ls.background == pytest.approx(3.0 * ls.voxel_size)
-    assert ls.origin == [0.0, 0.0, 0.0]
+    assert ls.origin == (0.0, 0.0, 0.0)
     assert ls.active_voxels > 1000 and ls.leaf_count > 10
     (i0, j0, k0), (i1, j1, k1) = ls.index_bbox
     lo, hi = ls.bbox

@@ -157,3 +157,7 @@ __all__ = [
     "twist",
     "union",
 ]
+
+for _cls in (ArgumentError, BuildError, SceneError, VdbFormatError, WhorlError, WhorlOSError):
+    _cls.__module__ = "whorl"
+del _cls
