@@ -27,7 +27,10 @@ pub fn v3(p: DVec3) -> V3 {
     (p.x, p.y, p.z)
 }
 
-fn i3(p: IVec3) -> (i32, i32, i32) {
+/// An index as a Python tuple.
+pub type I3 = (i32, i32, i32);
+
+fn i3(p: IVec3) -> I3 {
     (p.x, p.y, p.z)
 }
 
@@ -575,7 +578,7 @@ impl PyLevelSet {
 
     /// The inclusive index box of the active voxels, `((i, j, k), (i, j, k))`, or None.
     #[getter]
-    fn index_bbox(&self) -> Option<((i32, i32, i32), (i32, i32, i32))> {
+    fn index_bbox(&self) -> Option<(I3, I3)> {
         self.level_set()
             .surface()
             .active_bbox()
