@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use whorl::grid::{Grid, GridValue, LEAF_SIZE, Transform};
 use whorl::io::vdb::{FOG_NAME, GridClass, GridDataRef, Select, WriteOptions, write_grids};
-use whorl::ops::{ContactOptions, CsgOp, Placed};
+use whorl::ops::{ContactOptions, CsgOp};
 use whorl::pipeline::{BuildOptions, BuildStats, Built, Resolution, VdbOptions};
 use whorl::render::RenderGrids;
 
@@ -326,11 +326,8 @@ fn csg_op(op: &str) -> PyResult<CsgOp> {
 
 fn csg_of(py: Python<'_>, op: CsgOp, a: &PyLevelSet, b: &PyLevelSet) -> PyResult<PyLevelSet> {
     let r = py.detach(|| {
-        whorl::ops::csg_placed(
-            op,
-            Placed::new(a.level_set(), a.transform),
-            Placed::new(b.level_set(), b.transform),
-        )
+        // Each level set carries its transform (the one held beside it here).
+        whorl::ops::csg(op, a.level_set(), b.level_set())
     });
     let ls = r.map_err(|e| errors::argument(e.to_string()))?;
     Ok(PyLevelSet {
@@ -376,11 +373,7 @@ pub fn contact<'py>(
     };
     let c = py
         .detach(|| {
-            whorl::ops::contact_placed(
-                Placed::new(a.level_set(), a.transform),
-                Placed::new(b.level_set(), b.transform),
-                &opts,
-            )
+            whorl::ops::contact(a.level_set(), b.level_set(), &opts)
         })
         .map_err(|e| errors::argument(e.to_string()))?;
     let d = PyDict::new(py);

@@ -54,7 +54,6 @@ pub fn thickness(
     let rep_opts = ReportOptions {
         min_thickness,
         bins,
-        origin: t.origin.to_array(),
     };
     let level_set = ls.level_set();
     let (th, report) = py
