@@ -16,12 +16,13 @@ use std::time::Instant;
 use glam::IVec3;
 use serde::{Deserialize, Serialize};
 
-use super::{BuildOptions, Kind, ModelParams, ModelSpec, Resolution, Single};
+use super::{ModelParams, ModelSpec, Resolution, Resolved};
+use crate::blobtree::Model;
 use crate::io::vdb::{
     Assembler, PartError, PartFile, PartWriter, TileMeta, VdbError, WriteOptions,
 };
 use crate::level_set::{NarrowBandOptions, narrow_band};
-use crate::sample::{Counters, DEFAULT_BAND, LevelCounters, SubLeaf};
+use crate::sample::{Counters, DEFAULT_BAND, LevelCounters, Plan, SampleOptions, SubLeaf};
 
 /// The plan format this Whorl writes and reads.
 pub const PLAN_FORMAT: u32 = 1;
@@ -319,7 +320,51 @@ fn read_file(path: &Path) -> Result<Vec<u8>, TilesError> {
     })
 }
 
-/// The plan of `model` with `opts`, and the prepared build it was computed from. With
+/// A model compiled and planned for tiles: the part of [`super::prepare`] they need (not the
+/// surface box to 1/8 voxel of the reports, whose search is most of the serial time).
+struct Tiles {
+    name: String,
+    model: Model,
+    plan: Plan,
+    sample: SampleOptions,
+}
+
+/// Resolves, compiles and plans `spec` as [`super::prepare`] does (the same plan, so the
+/// same tiles and bytes); a contact pair is refused.
+fn prepare_tiles(
+    spec: &ModelSpec,
+    resolution: Resolution,
+    band: f64,
+    sub_leaf: SubLeaf,
+) -> Result<Tiles, super::Error> {
+    let (name, resolved) = spec.resolve()?;
+    let tree = match resolved {
+        Resolved::Tree(t) => t,
+        Resolved::Pair(_) => {
+            return Err(super::Error::Tiling(format!(
+                "{name} is a contact pair: it is built untiled, never in tiles"
+            )));
+        }
+    };
+    let model = Model::compile(&tree).map_err(|source| super::Error::Compile {
+        what: format!("the model {name}"),
+        source,
+    })?;
+    let sample = match resolution {
+        Resolution::VoxelSize(h) => SampleOptions::new(h, band)?,
+        Resolution::Voxels(n) => SampleOptions::for_resolution(&model, n, band)?,
+    };
+    let sample = SampleOptions { sub_leaf, ..sample };
+    let plan = crate::sample::plan(&model, &sample)?;
+    Ok(Tiles {
+        name,
+        model,
+        plan,
+        sample,
+    })
+}
+
+/// The plan of `model` with `opts`, and the compiled and planned model it was computed from. With
 /// `voxel_size` (a plan's, when it is recomputed), the model is prepared at that voxel size
 /// rather than searching the surface box for `opts.res` again (the same voxel size, bit for
 /// bit; the hash is still that of `opts`).
@@ -327,7 +372,7 @@ fn make_plan(
     model: &PlanModel,
     opts: &PlanOptions,
     voxel_size: Option<f64>,
-) -> Result<(TilePlan, Box<Single>), TilesError> {
+) -> Result<(TilePlan, Tiles), TilesError> {
     let spec = model.spec()?;
     let sub_leaf = SubLeaf::from_levels(opts.sub_leaf).ok_or_else(|| {
         super::Error::Tiling(format!(
@@ -344,24 +389,13 @@ fn make_plan(
         None => crate::tiled::tile_blocks_for(max_memory),
     };
     let resolution = opts.resolution()?;
-    let build = BuildOptions {
-        resolution: voxel_size.map_or(resolution, Resolution::VoxelSize),
-        band: opts.band,
+    let single = prepare_tiles(
+        &spec,
+        voxel_size.map_or(resolution, Resolution::VoxelSize),
+        opts.band,
         sub_leaf,
-        max_memory: Some(max_memory),
-        tile_blocks: Some(k),
-    };
-    let prepared = super::prepare(&spec, &build)?;
-    let name = prepared.name.clone();
-    let single = match prepared.kind {
-        Kind::Single(s) => s,
-        Kind::Pair(_) => {
-            return Err(super::Error::Tiling(format!(
-                "{name} is a contact pair: it is built untiled, never in tiles"
-            ))
-            .into());
-        }
-    };
+    )?;
+    let name = single.name.clone();
     let cells: Vec<IVec3> = single.plan.cells().collect();
     if cells.is_empty() {
         return Err(super::Error::NoSurface {
@@ -421,7 +455,7 @@ fn make_plan(
         options: opts.clone(),
         voxel_size: single.sample.voxel_size,
         tile_blocks: k,
-        estimated_untiled_peak_bytes: single.memory.estimated_untiled_peak_bytes,
+        estimated_untiled_peak_bytes: crate::tiled::untiled_peak_estimate(&single.plan),
         cell_count: cells.len(),
         tiles,
         hash: hash_hex(&h.0.to_be_bytes()),
@@ -438,7 +472,7 @@ pub fn plan(model: &PlanModel, opts: &PlanOptions) -> Result<TilePlan, TilesErro
 }
 
 /// Recomputes `plan` with this binary and its model, and refuses when the hash differs.
-fn replan(plan: &TilePlan) -> Result<Box<Single>, TilesError> {
+fn replan(plan: &TilePlan) -> Result<Tiles, TilesError> {
     if plan.whorl_version != env!("CARGO_PKG_VERSION") {
         return Err(TilesError::Version {
             plan: plan.whorl_version.clone(),
