@@ -53,8 +53,13 @@ fn tile_count(plan: &Path) -> usize {
 
 /// Builds tiles `range` of `plan` into `dir`, returning the part's path.
 fn build_range(plan: &Path, range: (usize, usize), dir: &Path) -> PathBuf {
+    build_range_with(plan, range, dir, &[])
+}
+
+/// [`build_range`] with more options (`--threads`).
+fn build_range_with(plan: &Path, range: (usize, usize), dir: &Path, extra: &[&str]) -> PathBuf {
     let tiles = format!("{}..{}", range.0, range.1);
-    ok(&whorl(&[
+    let mut a = vec![
         "build",
         "--plan",
         s(plan),
@@ -62,7 +67,9 @@ fn build_range(plan: &Path, range: (usize, usize), dir: &Path) -> PathBuf {
         &tiles,
         "--part-out",
         s(dir),
-    ]));
+    ];
+    a.extend_from_slice(extra);
+    ok(&whorl(&a));
     let p = dir.join(format!("part-{:06}-{:06}.wpart", range.0, range.1));
     assert!(p.is_file(), "{} was written", p.display());
     p
@@ -183,7 +190,8 @@ fn murex_parts_built_apart_in_reverse_assemble_to_the_untiled_bytes() {
     assert!(!dir.join("x.vdb").exists());
 
     let middle = build_range(&plan, (a, b), &parts);
-    let first = build_range(&plan, (0, a), &parts);
+    // One thread or all: the same bytes.
+    let first = build_range_with(&plan, (0, a), &parts, &["--threads", "1"]);
     assemble_matches(&plan, &[&last, &first, &middle], &want, &want_report);
     // A folder of parts is read as its part files (the temporary is skipped).
     assemble_matches(&plan, &[&parts], &want, &want_report);
