@@ -370,8 +370,10 @@ def _drive(a: argparse.Namespace, task, say) -> int:
                     )
                 info = f.result()
                 finished += 1
+                peak = info.get("peak_rss_bytes")
+                peak = f", peak {peak / 2**20:.0f} MiB" if isinstance(peak, (int, float)) else ""
                 say(f"part {finished}/{total}: tiles {r[0]}..{r[1]} on {info.get('host')}, "
-                    f"{info.get('bytes')} bytes, {info.get('seconds', 0):.1f} s")
+                    f"{info.get('bytes')} bytes, {info.get('seconds', 0):.1f} s{peak}")
         except TimeoutError:
             for g in futures:
                 g.cancel()
