@@ -664,7 +664,8 @@ impl PyLevelSet {
         }
     }
 
-    /// Writes the `.vdb` file `path` (atomically): `surface`, `color`, `part` (and, with
+    /// Writes the `.vdb` file `path` (atomically): `surface`, `color`, `part` (those the
+    /// level set has; with
     /// `fog`, a `density` fog volume; for a built contact pair also `surface_a` and
     /// `surface_b`), values as 16-bit halves with `half`. A built level set gives the same
     /// bytes as `whorl build -o`.
@@ -677,20 +678,23 @@ impl PyLevelSet {
                 .map_err(|e| errors::pipeline(&e)),
             Held::Plain(ls) => {
                 let t = self.transform;
+                let (has_color, has_part) = (self.has_color, self.has_part);
                 py.detach(|| {
                     whorl::pipeline::ensure_parent(&path)
                         .map_err(|e| errors::chain(&e))
                         .map_err(Err)?;
                     let density = fog.then(|| whorl::ops::sdf_to_fog(ls.surface()));
-                    let mut grids = vec![
-                        (
-                            "surface",
-                            GridClass::LevelSet,
-                            GridDataRef::Float(ls.surface()),
-                        ),
-                        ("color", GridClass::Unknown, GridDataRef::Vec3(ls.color())),
-                        ("part", GridClass::Unknown, GridDataRef::Int(ls.part())),
-                    ];
+                    let mut grids = vec![(
+                        "surface",
+                        GridClass::LevelSet,
+                        GridDataRef::Float(ls.surface()),
+                    )];
+                    if has_color {
+                        grids.push(("color", GridClass::Unknown, GridDataRef::Vec3(ls.color())));
+                    }
+                    if has_part {
+                        grids.push(("part", GridClass::Unknown, GridDataRef::Int(ls.part())));
+                    }
                     if let Some(d) = &density {
                         grids.push((FOG_NAME, GridClass::FogVolume, GridDataRef::Float(d)));
                     }

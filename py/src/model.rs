@@ -100,7 +100,7 @@ fn ron_text(v: &Bound<'_, PyAny>) -> PyResult<String> {
 }
 
 /// The `KEY=VALUE` assignments of a parameter dict, in its order.
-fn assignments(params: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<String>> {
+pub fn assignments(params: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<String>> {
     let Some(d) = params else {
         return Ok(Vec::new());
     };

@@ -87,3 +87,13 @@ def test_thickness_report_is_the_cli_report(tmp_path, cli):
             assert value == want[key], key
     # And against the analytic wall: the tube of a torus R = 1, r = 0.25 is 0.5 thick.
     assert abs(got["max"] - 0.5) < 2 * got["voxel_size"]
+
+
+def test_level_set_read_without_attributes_writes_only_its_surface(tmp_path, cli):
+    cli("build", "sphere", "--res", "32", "-o", tmp_path / "s.vdb")
+    ls = whorl.read_vdb(tmp_path / "s.vdb", attributes=False)
+    assert not ls.has_color and not ls.has_part
+    ls.write_vdb(tmp_path / "only.vdb")
+    info = json.loads(cli("info", tmp_path / "only.vdb", "--json").stdout)
+    names = [g["name"] for g in info["grids"]]
+    assert names == ["surface"], names
