@@ -107,6 +107,7 @@ def test_render_and_preview(ls):
     assert (rgb[32, 48].astype(int) - rgb[0, 0].astype(int)).any()
     png = ls._repr_png_()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    assert whorl.Model.builtin("torus")._repr_png_()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_thickness_arrays(ls):
