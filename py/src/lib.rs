@@ -13,6 +13,7 @@ mod mesh;
 mod model;
 mod nodes;
 mod render;
+mod tiles;
 
 use pyo3::prelude::*;
 
@@ -27,6 +28,7 @@ fn _whorl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<level_set::PyLevelSet>()?;
     m.add_class::<mesh::PyMesh>()?;
     m.add_class::<measure::PyThickness>()?;
+    m.add_class::<tiles::PyTilePlan>()?;
     m.add_function(wrap_pyfunction!(nodes::point, m)?)?;
     m.add_function(wrap_pyfunction!(nodes::segment, m)?)?;
     m.add_function(wrap_pyfunction!(nodes::tapered_segment, m)?)?;

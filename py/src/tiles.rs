@@ -247,7 +247,9 @@ impl PyTilePlan {
     }
 
     /// Pickles as the plan's JSON (for Dask and multiprocessing).
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let py = slf.py();
         let from_json = py.get_type::<PyTilePlan>().getattr("from_json")?;
         let args = PyTuple::new(py, [slf.get().to_json()])?;

@@ -17,6 +17,10 @@ Models from nodes::
     tree = whorl.blend(whorl.point((0, 0, 0), 1.0), whorl.segment((0, 0, 0), (2, 0, 0), 0.4))
     ls = whorl.build(whorl.Model(tree.twist(20.0), name="twisted"), res=96)
 
+Distributed builds in-process: ``plan = whorl.TilePlan.make("murex", 2048)``, then
+``plan.build_part(a, b, folder)`` on any worker (a plan pickles as its JSON) and
+``plan.assemble([folder], "murex.vdb")`` (see also :mod:`whorl.dask`).
+
 Every call that takes long releases the GIL, so Python threads can build in parallel.
 Errors are :class:`WhorlError` subclasses (see :mod:`whorl._errors`).
 """
@@ -42,6 +46,7 @@ from ._whorl import (
     Support,
     Texture,
     Thickness,
+    TilePlan,
     __version__,
     blend,
     build,
@@ -123,6 +128,7 @@ __all__ = [
     "Support",
     "Texture",
     "Thickness",
+    "TilePlan",
     "VdbFormatError",
     "WHORL_VERSION",
     "WhorlError",
