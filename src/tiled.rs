@@ -137,9 +137,10 @@ pub fn build_tile(
     let own_set: HashSet<IVec3> = own.iter().map(|&i| cells[i]).collect();
     let mut ls: LevelSet = narrow_band_blocks(s, nb, &own_set);
     // Already so; kept as a guard of the writer's order.
-    keep_own(&mut ls.surface, &own_set);
-    keep_own(&mut ls.color, &own_set);
-    keep_own(&mut ls.part, &own_set);
+    let (surface, color, part) = ls.grids_mut();
+    keep_own(surface, &own_set);
+    keep_own(color, &own_set);
+    keep_own(part, &own_set);
     Tile {
         level_set: ls,
         counters,
