@@ -50,8 +50,6 @@ enum Held {
 #[pyclass(frozen, name = "LevelSet", module = "whorl")]
 pub struct PyLevelSet {
     held: Held,
-    /// Index to world: voxel (i, j, k) is centred at `origin + (i, j, k)·h`.
-    transform: Transform,
     name: String,
     has_color: bool,
     has_part: bool,
@@ -66,16 +64,15 @@ impl PyLevelSet {
         }
     }
 
-    /// Its index-to-world map.
+    /// Its index-to-world map: voxel (i, j, k) is centred at `origin + (i, j, k)·h`.
     pub fn transform(&self) -> Transform {
-        self.transform
+        self.level_set().transform()
     }
 
-    /// A plain level set placed by `transform`.
-    pub fn plain(ls: whorl::LevelSet, transform: Transform, name: String) -> PyLevelSet {
+    /// A plain level set (placed by its own transform).
+    pub fn plain(ls: whorl::LevelSet, name: String) -> PyLevelSet {
         PyLevelSet {
             held: Held::Plain(Box::new(ls)),
-            transform,
             name,
             has_color: true,
             has_part: true,
@@ -87,7 +84,7 @@ impl PyLevelSet {
         let ls = self.level_set();
         RenderGrids {
             surface: ls.surface(),
-            transform: self.transform,
+            transform: ls.transform(),
             color: self.has_color.then(|| ls.color()),
             part: self.has_part.then(|| ls.part()),
             thickness: None,
@@ -172,11 +169,9 @@ pub fn build(
     let built = py
         .detach(|| in_pool(threads, || whorl::build(&spec, &opts)))?
         .map_err(|e| errors::pipeline(&e))?;
-    let h = built.level_set().voxel_size();
     Ok(PyLevelSet {
         name: built.name.clone(),
         held: Held::Built(Box::new(built)),
-        transform: Transform::new(h, DVec3::ZERO),
         has_color: true,
         has_part: true,
     })
@@ -305,7 +300,6 @@ pub fn read_vdb(
         .map_err(|e| errors::read_level_set(&e))?;
     Ok(PyLevelSet {
         held: Held::Plain(Box::new(f.level_set)),
-        transform: f.transform,
         name: f.grid,
         has_color: f.has_color,
         has_part: f.has_part,
@@ -326,13 +320,12 @@ fn csg_op(op: &str) -> PyResult<CsgOp> {
 
 fn csg_of(py: Python<'_>, op: CsgOp, a: &PyLevelSet, b: &PyLevelSet) -> PyResult<PyLevelSet> {
     let r = py.detach(|| {
-        // Each level set carries its transform (the one held beside it here).
+        // Each level set carries its transform: the result is on A's lattice.
         whorl::ops::csg(op, a.level_set(), b.level_set())
     });
     let ls = r.map_err(|e| errors::argument(e.to_string()))?;
     Ok(PyLevelSet {
         held: Held::Plain(Box::new(ls)),
-        transform: a.transform,
         name: format!("{}({}, {})", op.name(), a.name, b.name),
         has_color: a.has_color || b.has_color,
         has_part: a.has_part || b.has_part,
@@ -378,18 +371,17 @@ pub fn contact<'py>(
         .map_err(|e| errors::argument(e.to_string()))?;
     let d = PyDict::new(py);
     d.set_item("report", json_value(py, &c.report)?)?;
-    let t = a.transform;
     d.set_item(
         "a",
-        PyLevelSet::plain(c.a, t, format!("{} (after contact)", a.name)),
+        PyLevelSet::plain(c.a, format!("{} (after contact)", a.name)),
     )?;
     d.set_item(
         "b",
-        PyLevelSet::plain(c.b, t, format!("{} (after contact)", b.name)),
+        PyLevelSet::plain(c.b, format!("{} (after contact)", b.name)),
     )?;
     d.set_item(
         "union",
-        PyLevelSet::plain(c.union, t, format!("contact({}, {})", a.name, b.name)),
+        PyLevelSet::plain(c.union, format!("contact({}, {})", a.name, b.name)),
     )?;
     Ok(d)
 }
@@ -548,7 +540,7 @@ impl PyLevelSet {
     /// World position of the centre of voxel (0, 0, 0).
     #[getter]
     fn origin(&self) -> V3 {
-        v3(self.transform.origin)
+        v3(self.transform().origin)
     }
 
     /// The name (of the model built, or of the grid read).
@@ -581,7 +573,7 @@ impl PyLevelSet {
     /// The world box of the active voxels' centres, `((x, y, z), (x, y, z))`, or None.
     #[getter]
     fn bbox(&self) -> Option<(V3, V3)> {
-        let t = self.transform;
+        let t = self.transform();
         self.level_set().surface().active_bbox().map(|(lo, hi)| {
             (
                 v3(t.origin + lo.as_dvec3() * t.voxel_size),
@@ -628,7 +620,7 @@ impl PyLevelSet {
         bbox: Option<([i32; 3], [i32; 3])>,
     ) -> PyResult<(Bound<'py, PyAny>, V3)> {
         let ls = self.level_set();
-        let t = self.transform;
+        let t = self.transform();
         match grid {
             "surface" => dense_array(py, ls.surface(), t, bbox, |v| [v]),
             "color" => {
@@ -670,7 +662,7 @@ impl PyLevelSet {
                 .detach(|| b.write_vdb(&path, &out))
                 .map_err(|e| errors::pipeline(&e)),
             Held::Plain(ls) => {
-                let t = self.transform;
+                let t = self.transform();
                 let (has_color, has_part) = (self.has_color, self.has_part);
                 py.detach(|| {
                     whorl::pipeline::ensure_parent(&path)
@@ -716,25 +708,12 @@ impl PyLevelSet {
             adaptivity,
             ..Default::default()
         };
-        let (color, part) = (self.has_color, self.has_part);
-        let origin = self.transform.origin;
-        let m = py.detach(|| {
-            let mut m = whorl::mesh::extract_with(
-                ls.surface(),
-                ls.voxel_size(),
-                &opts,
-                color.then(|| ls.color()),
-                part.then(|| ls.part()),
-            );
-            if origin != DVec3::ZERO {
-                for p in &mut m.positions {
-                    *p = (DVec3::from_array(p.map(f64::from)) + origin)
-                        .as_vec3()
-                        .to_array();
-                }
-            }
-            m
-        });
+        let attrs = whorl::mesh::MeshAttributes {
+            color: self.has_color,
+            part: self.has_part,
+        };
+        // In world coordinates: placed by the level set's transform.
+        let m = py.detach(|| whorl::mesh::extract_level_set_with(ls, &opts, attrs));
         Ok(crate::mesh::PyMesh::new(m))
     }
 
