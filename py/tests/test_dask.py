@@ -1,8 +1,9 @@
-"""The Dask driver (``whorl.dask``): a local cluster of 2 worker processes, a task that kills
-its own worker on its first attempt, retries disabled, and a ``dask scheduler`` + ``dask
-worker`` pair started as subprocesses all give the bytes of the untiled ``whorl build``, or
-fail cleanly with no output. Every scheduler and worker binds 127.0.0.1 with no dashboard;
-every wait is bounded."""
+"""The Dask driver (``whorl.dask``): a local cluster of 2 worker processes (with either engine:
+in-process through ``whorl.TilePlan``, or the ``whorl`` binary as a subprocess), a task that
+kills its own worker on its first attempt, retries disabled, and a ``dask scheduler`` +
+``dask worker`` pair started as subprocesses all give the bytes of the untiled ``whorl
+build``, or fail cleanly with no output. Every scheduler and worker binds 127.0.0.1 with no
+dashboard; every wait is bounded."""
 
 from __future__ import annotations
 
@@ -54,20 +55,26 @@ def drive(args, **kw) -> int:
     return wd.run([*args, "--timeout", "300"], **kw)
 
 
-def test_local_cluster_of_two_workers_gives_the_untiled_bytes_and_resumes(tmp_path, untiled, capsys):
+@pytest.mark.parametrize("engine", ["inprocess", "subprocess"])
+def test_local_cluster_of_two_workers_gives_the_untiled_bytes_and_resumes(tmp_path, untiled, capsys, engine):
     out = tmp_path / "out.vdb"
     work = tmp_path / "work"
-    assert drive([*MODEL, "-o", str(out), "--workers", "2", "--work-dir", str(work), "--keep-parts"]) == 0
+    # In-process is the default when the extension imports (it does: this test imports it).
+    chosen = ["--engine", engine] if engine == "subprocess" else []
+    assert drive([*MODEL, "-o", str(out), "--workers", "2", "--work-dir", str(work), "--keep-parts", *chosen]) == 0
+    err = capsys.readouterr().err
+    assert f"engine {engine}" in err, err
     assert out.read_bytes() == untiled
     parts = sorted((work / "parts").glob("part-*.wpart"))
     assert len(parts) == 5, parts
+    if engine == "subprocess":
+        return  # the resume below is the driver's, the same for both engines
     # A crash lost one part and left a dead attempt's temporary (of another host): the
     # rerun removes the temporary, rebuilds only the lost part, and gives the same bytes.
     parts[2].unlink()
     stale = work / "parts" / ".part-000006-000009.wpart.tmp.elsewhere.4242"
     stale.write_bytes(b"WHORLPRT")
     out.unlink()
-    capsys.readouterr()
     assert drive([*MODEL, "-o", str(out), "--workers", "2", "--work-dir", str(work)]) == 0
     err = capsys.readouterr().err
     assert "4 of 5 parts already built and valid: skipped" in err, err
@@ -116,6 +123,14 @@ def test_with_retries_disabled_the_driver_fails_cleanly(tmp_path, capsys):
     assert leftovers == [], leftovers
 
 
+def _workers(sched_file: pathlib.Path) -> dict:
+    """The workers the scheduler knows (a short-lived client, bounded by its timeout)."""
+    from distributed import Client
+
+    with Client(scheduler_file=str(sched_file), timeout=30) as c:
+        return c.scheduler_info(n_workers=-1).get("workers", {})
+
+
 def _stop(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.terminate()
@@ -126,7 +141,7 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait(timeout=20)
 
 
-def test_scheduler_and_worker_subprocesses_give_the_untiled_bytes(tmp_path, untiled):
+def test_scheduler_and_worker_subprocesses_give_the_untiled_bytes(tmp_path, untiled, capsys):
     whorl_bin()
     sched_file = tmp_path / "scheduler.json"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
@@ -150,7 +165,19 @@ def test_scheduler_and_worker_subprocesses_give_the_untiled_bytes(tmp_path, unti
             stdout=log, stderr=subprocess.STDOUT, env=env,
         )
         out = tmp_path / "out.vdb"
-        assert drive([*MODEL, "-o", str(out), "--scheduler-file", str(sched_file), "--threads", "1"]) == 0
+        t0 = time.monotonic()
+        while len(_workers(sched_file)) < 2:
+            assert time.monotonic() - t0 < 60, "the workers did not join"
+            assert worker.poll() is None, (tmp_path / "dask.log").read_text()
+            time.sleep(0.2)
+        # In-process, with no --threads: each task takes this machine's cores divided by the
+        # two workers' single task slots.
+        assert drive([*MODEL, "-o", str(out), "--scheduler-file", str(sched_file)]) == 0
+        err = capsys.readouterr().err
+        assert "engine inprocess" in err, err
+        want = max(len(os.sched_getaffinity(0)) // 2, 1)
+        lines = [line for line in err.splitlines() if "whorl.dask: part " in line]
+        assert len(lines) == 5 and all(f"({want} threads)" in line for line in lines), err
         assert out.read_bytes() == untiled
     finally:
         if worker is not None:

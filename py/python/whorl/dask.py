@@ -1,9 +1,9 @@
 """Distributed builds on Dask: ``python -m whorl.dask MODEL --res N -o OUT.vdb``.
 
 The driver plans the build (``whorl plan``), submits ranges of tiles to a Dask cluster (each
-task runs ``whorl build --plan --tiles A..B --part-out DIR`` on a worker), skips the parts a
-previous run already left valid, shows one progress line per part, and assembles the parts
-(``whorl assemble``) into OUT.vdb: byte for byte the untiled build. Parts travel through a
+task builds the part of tiles A..B on a worker, as ``whorl build --plan --tiles A..B
+--part-out DIR`` does), skips the parts a previous run already left valid, shows one
+progress line per part, and assembles the parts (``whorl assemble``) into OUT.vdb: byte for byte the untiled build. Parts travel through a
 shared filesystem (the work folder), never as task results; a task returns only a few
 numbers about its part.
 
@@ -18,8 +18,12 @@ why, exits non-zero and writes no OUT. Temporaries of dead attempts are removed 
 driver only, before it submits anything and after it assembled (a task never removes
 another's temporary: a process id says nothing about another host).
 
-The driver runs the ``whorl`` binary as a subprocess: ``$WHORL_BIN``, else ``whorl`` on the
-PATH. See docs/distributed.md.
+Engines (``--engine``): ``inprocess`` (the default when the extension ``whorl._whorl``
+imports) plans and assembles in the driver and builds every part inside the Dask worker
+process through :class:`whorl.TilePlan`, with the GIL released; ``subprocess`` runs the
+``whorl`` binary (``$WHORL_BIN``, else ``whorl`` on the PATH) for each step instead, for
+clusters whose workers have only the binary. Both write the same parts and the same OUT.
+See docs/distributed.md.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ import argparse
 import json
 import math
 import os
+import resource
 import shutil
 import signal
 import subprocess
@@ -35,7 +40,7 @@ import sys
 import time
 import zlib
 from pathlib import Path
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 PART_MAGIC = b"WHORLPRT"
 PART_END = b"WHORLEND"
@@ -45,6 +50,9 @@ PART_TRAILER_LEN = 16
 
 #: Seconds a ``whorl plan`` or ``whorl assemble`` may take before the driver gives up.
 STEP_TIMEOUT = 24 * 3600.0
+
+#: The engines: build in the worker process through the bindings, or run the binary.
+ENGINES = ("inprocess", "subprocess")
 
 
 class DriverError(RuntimeError):
@@ -62,6 +70,39 @@ def whorl_binary() -> str:
     if not found:
         raise DriverError("no whorl binary: set WHORL_BIN or put whorl on the PATH")
     return os.path.abspath(found)
+
+
+def extension_imports() -> bool:
+    """Whether the compiled extension ``whorl._whorl`` imports here (the in-process engine)."""
+    try:
+        from . import _whorl  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def parse_size(s: str) -> int:
+    """A memory size as ``whorl plan --max-memory`` reads it: a number with an optional K, M,
+    G or T (powers of 1024, case-insensitive, optionally followed by ``B`` or ``iB``)."""
+    t = s.strip()
+    for suffix in ("iB", "ib", "B", "b"):
+        if t.endswith(suffix):
+            t = t[: -len(suffix)]
+            break
+    mult = 1
+    if t and t[-1].isalpha():
+        mult = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}.get(t[-1].upper(), 0)
+        t = t[:-1]
+    bad = DriverError(f"--max-memory '{s}' is not a memory size: expected e.g. 8G, 512M, 64K or a byte count")
+    if not mult or not t or not all(c.isdigit() or c == "." for c in t):
+        raise bad
+    try:
+        v = float(t) * mult
+    except ValueError:
+        raise bad from None
+    if not (1.0 <= v < 2.0**64):
+        raise bad
+    return int(v)
 
 
 def part_name(a: int, b: int) -> str:
@@ -140,11 +181,59 @@ def _die_with_parent() -> None:
         pass
 
 
+#: A task's threads: a count, task slots per worker host, or None (all cores).
+Threads = Union[int, Dict[str, int], None]
+
+
+def _worker_host() -> Optional[str]:
+    """The host part of this Dask worker's address (None outside a worker)."""
+    try:
+        from distributed import get_worker
+
+        address = get_worker().address
+    except (ImportError, ValueError):
+        return None
+    host = address.split("://", 1)[-1].rsplit(":", 1)[0]
+    return host.strip("[]")
+
+
+def threads_here(threads: Threads) -> Optional[int]:
+    """The threads a part's build uses on this worker: ``threads`` itself when it is a count;
+    for a dict of task slots per host (the Dask threads of all the workers on that host, as
+    the scheduler reports them), this machine's cores divided by the slots of its host, so
+    that ``--nworkers 4 --nthreads 1`` on an 8-core machine builds on 2 threads per task."""
+    if not isinstance(threads, dict):
+        return threads
+    slots = threads.get(_worker_host() or "")
+    if not slots:
+        return None
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(cores // slots, 1)
+
+
+def _peak_rss_bytes() -> Optional[int]:
+    """This process's peak resident memory so far (Linux reports KiB)."""
+    try:
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    except (OSError, ValueError):
+        return None
+
+
 def build_part_task(
-    whorl: str, plan: str, a: int, b: int, parts_dir: str, threads: Optional[int] = None
+    whorl: Optional[str], plan: str, a: int, b: int, parts_dir: str, threads: Threads = None
 ) -> Dict[str, object]:
-    """The task: ``whorl build --plan PLAN --tiles a..b --part-out DIR`` on the worker. The part
-    stays on the filesystem; the result is its path and a few numbers (the part's report)."""
+    """The task: builds the part of tiles a..b of the plan file ``plan`` into ``parts_dir``
+    on the worker. ``whorl`` is the binary's path for the subprocess engine (``whorl build
+    --plan PLAN --tiles a..b --part-out DIR``), or None to build in this worker process
+    through :meth:`whorl.TilePlan.build_part`. ``threads`` is the build's thread count, or
+    a dict of Dask task slots per worker host (see :func:`threads_here`), or None (all
+    cores). The part stays on the filesystem; the result is a few numbers about it."""
+    threads = threads_here(threads)
+    if whorl is None:
+        return _build_part_inprocess(plan, a, b, parts_dir, threads)
     report = os.path.join(parts_dir, f".report-{a:06d}-{b:06d}-{os.getpid()}.json")
     cmd = [whorl, "build", "--plan", plan, "--tiles", f"{a}..{b}", "--part-out", parts_dir, "--report", report]
     if threads:
@@ -176,6 +265,27 @@ def build_part_task(
         "seconds_plan": rep.get("seconds_plan"),
         "peak_rss_bytes": rep.get("peak_rss_bytes"),
         "host": os.uname().nodename,
+        "threads": threads,
+    }
+
+
+def _build_part_inprocess(plan: str, a: int, b: int, parts_dir: str, threads: Optional[int]) -> Dict[str, object]:
+    """The in-process engine's task: the plan file read on the worker, the part built in this
+    process with the GIL released (the worker's other threads keep talking to the
+    scheduler)."""
+    from . import _whorl
+
+    t0 = time.monotonic()
+    part = _whorl.TilePlan.load(plan).build_part(a, b, parts_dir, threads=threads)
+    return {
+        "tiles": [a, b],
+        "bytes": part["bytes"],
+        "seconds": time.monotonic() - t0,
+        "seconds_plan": part["plan_seconds"],
+        # The worker process's peak so far: its largest part, not only this one.
+        "peak_rss_bytes": _peak_rss_bytes(),
+        "host": os.uname().nodename,
+        "threads": threads,
     }
 
 
@@ -219,7 +329,13 @@ def parser() -> argparse.ArgumentParser:
     cl.add_argument("--workers", type=int, help="start a local cluster of K worker processes (default 2)")
     cl.add_argument("--scheduler", metavar="ADDRESS", help="the address of a running Dask scheduler")
     cl.add_argument("--scheduler-file", metavar="F", help="the scheduler file of a running Dask scheduler")
-    p.add_argument("--threads", type=int, help="threads of each whorl build (default: cores / workers on a local cluster)")
+    p.add_argument(
+        "--engine",
+        choices=ENGINES,
+        help="build in the worker processes through the bindings (inprocess, the default when "
+        "whorl._whorl imports) or with the whorl binary (subprocess)",
+    )
+    p.add_argument("--threads", type=int, help="threads of each part's build (default: cores / workers on a local cluster)")
     p.add_argument("--retries", type=int, default=2, help="times a failed task is run again (default 2; 0: none)")
     p.add_argument("--timeout", type=float, default=STEP_TIMEOUT, help="seconds the tasks may take in all")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -249,6 +365,60 @@ def _plan_cmd(whorl: str, a: argparse.Namespace, plan: Path, tile_blocks: Option
     elif a.max_memory:
         cmd += ["--max-memory", a.max_memory]
     return cmd
+
+
+def _plan_inprocess(a: argparse.Namespace, plan: Path, tile_blocks: Optional[int]) -> Dict[str, object]:
+    """``whorl plan`` through :meth:`whorl.TilePlan.make`: writes the plan file, returns its
+    fields."""
+    from . import _whorl
+    from ._errors import WhorlError
+
+    if a.params:
+        raise DriverError(
+            f"--params {a.params} needs --engine subprocess (whorl.TilePlan.make takes no parameter file; "
+            "pass the parameters as --param KEY=VALUE)"
+        )
+    params = {}
+    for kv in a.param:
+        key, eq, value = kv.partition("=")
+        if not eq or not key:
+            raise DriverError(f"--param {kv}: expected KEY=VALUE")
+        params[key] = value  # a string goes to the model as RON text, as on the command line
+    kw: Dict[str, object] = {"voxel_size": a.voxel_size, "fog": a.fog, "half": a.half, "params": params}
+    if a.band is not None:
+        kw["band"] = a.band
+    if a.seed is not None:
+        kw["seed"] = a.seed
+    if tile_blocks is not None:
+        kw["tile_blocks"] = tile_blocks
+    elif a.max_memory:
+        kw["max_memory"] = float(parse_size(a.max_memory))
+    try:
+        tp = _whorl.TilePlan.make(a.model, a.res, **kw)
+        tp.save(str(plan))
+    except (WhorlError, TypeError, OverflowError) as e:
+        raise DriverError(f"planning {a.model} failed: {e}") from None
+    return tp.to_dict()
+
+
+def _assemble_inprocess(plan: Path, parts: List[str], output: Path, report: Optional[str]) -> None:
+    """``whorl assemble`` through :meth:`whorl.TilePlan.assemble`; ``report`` gets the summary
+    it returns (JSON), written atomically."""
+    from . import _whorl
+    from ._errors import WhorlError
+
+    try:
+        summary = _whorl.TilePlan.load(str(plan)).assemble(parts, str(output))
+    except WhorlError as e:
+        raise DriverError(f"assembling {output} failed: {e}") from None
+    if report:
+        tmp = f"{report}.tmp.{os.getpid()}"
+        try:
+            with open(tmp, "w") as f:
+                json.dump(summary, f, indent=2)
+            os.replace(tmp, report)
+        except OSError as e:
+            raise DriverError(f"writing the report {report} failed: {e}") from None
 
 
 def _client(a: argparse.Namespace):
@@ -303,7 +473,18 @@ def _drive(a: argparse.Namespace, task, say) -> int:
         raise DriverError(f"--tiles-per-task must be at least 1, got {a.tiles_per_task}")
     if a.retries < 0:
         raise DriverError(f"--retries must be at least 0, got {a.retries}")
-    whorl = whorl_binary()
+    engine = a.engine or ("inprocess" if extension_imports() else "subprocess")
+    if engine == "inprocess" and not extension_imports():
+        raise DriverError("--engine inprocess: the extension whorl._whorl does not import here")
+    # The task's first argument: the binary for the subprocess engine, None in-process.
+    whorl = whorl_binary() if engine == "subprocess" else None
+
+    def make_plan(tile_blocks: Optional[int]) -> Dict[str, object]:
+        if whorl is None:
+            return _plan_inprocess(a, plan, tile_blocks)
+        _run_step(_plan_cmd(whorl, a, plan, tile_blocks), "whorl plan")
+        return json.loads(plan.read_text())
+
     output = Path(a.output).absolute()
     if output.is_dir():
         raise DriverError(f"-o {output} is a folder")
@@ -317,24 +498,31 @@ def _drive(a: argparse.Namespace, task, say) -> int:
 
     client, cluster = _client(a)
     try:
-        nworkers = max(len(client.scheduler_info(n_workers=-1).get("workers", {})), 1)
-        threads = a.threads
+        workers = client.scheduler_info(n_workers=-1).get("workers", {})
+        nworkers = max(len(workers), 1)
+        threads: Threads = a.threads
         if threads is None and cluster is not None:
             threads = max((os.cpu_count() or 1) // nworkers, 1)
+        elif threads is None:
+            # An existing cluster: each task divides its machine's cores by the task slots
+            # of the workers on that machine.
+            slots: Dict[str, int] = {}
+            for w in workers.values():
+                host = str(w.get("host", ""))
+                slots[host] = slots.get(host, 0) + int(w.get("nthreads", 1) or 1)
+            threads = slots
 
-        _run_step(_plan_cmd(whorl, a, plan, a.tile_blocks), "whorl plan")
-        p = json.loads(plan.read_text())
+        p = make_plan(a.tile_blocks)
         # Without a tile size, the memory rule may give fewer tiles than the cluster can
         # build at once: plan again with smaller tiles (the bytes are the same).
         want = 4 * nworkers
         if a.tile_blocks is None and len(p["tiles"]) < want and p["tile_blocks"] > 1:
             k = max(1, math.ceil(p["cell_count"] / want))
             if k < p["tile_blocks"]:
-                _run_step(_plan_cmd(whorl, a, plan, k), "whorl plan")
-                p = json.loads(plan.read_text())
+                p = make_plan(k)
         n = len(p["tiles"])
         say(f"{p['name']}: {p['cell_count']} blocks in {n} tiles of up to {p['tile_blocks']}, "
-            f"{nworkers} workers, plan {time.monotonic() - t0:.1f} s")
+            f"{nworkers} workers, engine {engine}, plan {time.monotonic() - t0:.1f} s")
 
         stale = remove_temporaries(parts_dir)
         if stale:
@@ -372,7 +560,9 @@ def _drive(a: argparse.Namespace, task, say) -> int:
                 finished += 1
                 peak = info.get("peak_rss_bytes")
                 peak = f", peak {peak / 2**20:.0f} MiB" if isinstance(peak, (int, float)) else ""
-                say(f"part {finished}/{total}: tiles {r[0]}..{r[1]} on {info.get('host')}, "
+                th = info.get("threads")
+                th = f"{th} threads" if th else "all cores"
+                say(f"part {finished}/{total}: tiles {r[0]}..{r[1]} on {info.get('host')} ({th}), "
                     f"{info.get('bytes')} bytes, {info.get('seconds', 0):.1f} s{peak}")
         except TimeoutError:
             for g in futures:
@@ -388,10 +578,13 @@ def _drive(a: argparse.Namespace, task, say) -> int:
         if not part_is_valid(parts_dir / part_name(*r), p["hash"], *r):
             raise DriverError(f"the part of tiles {r[0]}..{r[1]} is missing or damaged after its task")
     ta = time.monotonic()
-    cmd = [whorl, "assemble", str(plan), *all_parts, "-o", str(output)]
-    if a.report:
-        cmd += ["--report", a.report]
-    _run_step(cmd, "whorl assemble")
+    if whorl is None:
+        _assemble_inprocess(plan, all_parts, output, a.report)
+    else:
+        cmd = [whorl, "assemble", str(plan), *all_parts, "-o", str(output)]
+        if a.report:
+            cmd += ["--report", a.report]
+        _run_step(cmd, "whorl assemble")
     say(f"assembled {output} from {len(all_parts)} parts in {time.monotonic() - ta:.1f} s; "
         f"{time.monotonic() - t0:.1f} s in all")
     remove_temporaries(parts_dir)
