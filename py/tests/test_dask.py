@@ -146,9 +146,11 @@ def test_scheduler_and_worker_subprocesses_give_the_untiled_bytes(tmp_path, unti
     sched_file = tmp_path / "scheduler.json"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
     log = open(tmp_path / "dask.log", "w")
+    # --no-dashboard alone still leaves each process's HTTP server (health, metrics) on all
+    # interfaces: --dashboard-address puts it on 127.0.0.1 too.
     scheduler = subprocess.Popen(
         [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
-         "--no-dashboard", "--scheduler-file", str(sched_file)],
+         "--no-dashboard", "--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(sched_file)],
         stdout=log, stderr=subprocess.STDOUT, env=env,
     )
     worker = None
@@ -160,7 +162,8 @@ def test_scheduler_and_worker_subprocesses_give_the_untiled_bytes(tmp_path, unti
             time.sleep(0.1)
         worker = subprocess.Popen(
             [sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file", str(sched_file),
-             "--host", "127.0.0.1", "--no-dashboard", "--nworkers", "2", "--nthreads", "1",
+             "--host", "127.0.0.1", "--no-dashboard", "--dashboard-address", "127.0.0.1:0",
+             "--nworkers", "2", "--nthreads", "1",
              "--memory-limit", "0"],
             stdout=log, stderr=subprocess.STDOUT, env=env,
         )
