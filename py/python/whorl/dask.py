@@ -373,11 +373,6 @@ def _plan_inprocess(a: argparse.Namespace, plan: Path, tile_blocks: Optional[int
     from . import _whorl
     from ._errors import WhorlError
 
-    if a.params:
-        raise DriverError(
-            f"--params {a.params} needs --engine subprocess (whorl.TilePlan.make takes no parameter file; "
-            "pass the parameters as --param KEY=VALUE)"
-        )
     params = {}
     for kv in a.param:
         key, eq, value = kv.partition("=")
@@ -476,6 +471,11 @@ def _drive(a: argparse.Namespace, task, say) -> int:
     engine = a.engine or ("inprocess" if extension_imports() else "subprocess")
     if engine == "inprocess" and not extension_imports():
         raise DriverError("--engine inprocess: the extension whorl._whorl does not import here")
+    if engine == "inprocess" and a.params:
+        raise DriverError(
+            f"--params {a.params} needs --engine subprocess (whorl.TilePlan.make takes no parameter file; "
+            "pass the parameters as --param KEY=VALUE)"
+        )
     # The task's first argument: the binary for the subprocess engine, None in-process.
     whorl = whorl_binary() if engine == "subprocess" else None
 
