@@ -17,8 +17,9 @@ import time
 
 import pytest
 
-cloudpickle = pytest.importorskip("cloudpickle")
-pytest.importorskip("distributed")
+# Dask is what these tests are about: a missing `distributed` fails them, never skips them.
+import cloudpickle  # noqa: E402
+import distributed  # noqa: E402,F401
 
 import whorl.dask as wd  # noqa: E402
 

@@ -435,7 +435,8 @@ def _client(a: argparse.Namespace):
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
-        dashboard_address=None,
+        # distributed always serves HTTP (health, metrics): on loopback, on a free port.
+        dashboard_address="127.0.0.1:0",
         memory_limit=0,
     )
     return Client(cluster, timeout=60), cluster
