@@ -43,10 +43,11 @@ pub struct PyTilePlan {
 impl PyTilePlan {
     /// Plans the tiled build of `model` (a built-in name or a `.ron` scene path, which every
     /// step reads again: on a cluster, a path on the shared filesystem) with its `seed` and
-    /// `params` (a dict, as for `Model.builtin`): the tiles of `tile_blocks` 128³ blocks (or
+    /// `params` (a dict, as for `Model.builtin`; `params_file` a RON file of parameters applied
+    /// before them, as `--params` on the command line): the tiles of `tile_blocks` 128³ blocks (or
     /// as many as fit `max_memory` bytes), in file order.
     #[staticmethod]
-    #[pyo3(signature = (model, res=None, *, voxel_size=None, band=3.0, seed=1, params=None, fog=false, half=false, tile_blocks=None, max_memory=None))]
+    #[pyo3(signature = (model, res=None, *, voxel_size=None, band=3.0, seed=1, params=None, params_file=None, fog=false, half=false, tile_blocks=None, max_memory=None))]
     #[allow(clippy::too_many_arguments)]
     fn make(
         py: Python<'_>,
@@ -56,6 +57,7 @@ impl PyTilePlan {
         band: f64,
         seed: u64,
         params: Option<&Bound<'_, PyDict>>,
+        params_file: Option<PathBuf>,
         fog: bool,
         half: bool,
         tile_blocks: Option<usize>,
@@ -81,7 +83,7 @@ impl PyTilePlan {
             model: model.display().to_string(),
             seed,
             params: crate::model::assignments(params)?,
-            params_file: None,
+            params_file,
         };
         let opts = PlanOptions {
             res,

@@ -319,6 +319,7 @@ class TilePlan:
         band: float = 3.0,
         seed: int = 1,
         params: Optional[Dict[str, Any]] = None,
+        params_file: Optional[PathLike] = None,
         fog: bool = False,
         half: bool = False,
         tile_blocks: Optional[int] = None,

@@ -380,6 +380,8 @@ def _plan_inprocess(a: argparse.Namespace, plan: Path, tile_blocks: Optional[int
             raise DriverError(f"--param {kv}: expected KEY=VALUE")
         params[key] = value  # a string goes to the model as RON text, as on the command line
     kw: Dict[str, object] = {"voxel_size": a.voxel_size, "fog": a.fog, "half": a.half, "params": params}
+    if a.params:
+        kw["params_file"] = a.params
     if a.band is not None:
         kw["band"] = a.band
     if a.seed is not None:
@@ -472,11 +474,6 @@ def _drive(a: argparse.Namespace, task, say) -> int:
     engine = a.engine or ("inprocess" if extension_imports() else "subprocess")
     if engine == "inprocess" and not extension_imports():
         raise DriverError("--engine inprocess: the extension whorl._whorl does not import here")
-    if engine == "inprocess" and a.params:
-        raise DriverError(
-            f"--params {a.params} needs --engine subprocess (whorl.TilePlan.make takes no parameter file; "
-            "pass the parameters as --param KEY=VALUE)"
-        )
     # The task's first argument: the binary for the subprocess engine, None in-process.
     whorl = whorl_binary() if engine == "subprocess" else None
 
