@@ -28,6 +28,7 @@
 
 pub mod blobtree;
 pub mod color;
+mod file;
 pub mod grid;
 pub mod io;
 pub mod level_set;

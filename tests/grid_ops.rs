@@ -699,3 +699,58 @@ fn contact_is_the_same_for_any_thread_count_and_a_no_op_apart() {
             .all(|(_, p)| p == 1 || p == 2)
     );
 }
+
+#[test]
+fn rebuild_marches_the_band_to_a_new_width_against_the_exact_distance() {
+    let h = 1.0 / 16.0;
+    let ball = Ball {
+        c: DVec3::new(0.1, -0.05, 0.02),
+        r: 0.7,
+    };
+    let ls = sphere(ball, h);
+    for band in [1.5, 2.0, 5.0, 9.5] {
+        let r = whorl::ops::rebuild(&ls, band).unwrap();
+        assert_eq!(r.band(), band);
+        assert_eq!(r.transform(), ls.transform());
+        assert_valid_band(&r);
+        r.check().unwrap();
+        // Every voxel within the new band (short of a tenth of a voxel) is active, and the
+        // values are the ball's distance.
+        let mut acc = Accessor::new(r.surface());
+        let n = ((ball.r + band * h) / h).ceil() as i32 + 2;
+        let c = (ball.c / h).round().as_ivec3();
+        let (mut worst, mut sq, mut count) = (0.0f64, 0.0f64, 0usize);
+        for x in -n..=n {
+            for y in -n..=n {
+                for z in -n..=n {
+                    let ijk = c + IVec3::new(x, y, z);
+                    let exact = (ijk.as_dvec3() * h - ball.c).length() - ball.r;
+                    let (v, active) = (acc.get(ijk) as f64, acc.is_active(ijk));
+                    if exact.abs() < (band - 0.1) * h {
+                        assert!(active, "band {band}: voxel {ijk} at {exact} not active");
+                    }
+                    if active {
+                        let e = ((v - exact) / h).abs();
+                        worst = worst.max(e);
+                        sq += e * e;
+                        count += 1;
+                    } else {
+                        assert_eq!(v.signum(), exact.signum(), "band {band}: sign at {ijk}");
+                    }
+                }
+            }
+        }
+        let rms = (sq / count as f64).sqrt();
+        assert!(
+            worst < 0.2 && rms < 0.05,
+            "band {band}: max {worst}, rms {rms} voxel"
+        );
+        // The attributes are extended from the interface: the ball's one part everywhere.
+        let part = ls.part().active_voxels().next().unwrap().1;
+        assert!(r.part().active_voxels().all(|(_, p)| p == part));
+    }
+    let too_wide = whorl::ops::rebuild(&ls, whorl::ops::MAX_REBUILD_BAND + 1.0).unwrap_err();
+    assert!(matches!(too_wide, OpsError::BadOption(_)), "{too_wide}");
+    assert!(whorl::ops::rebuild(&ls, f64::NAN).is_err());
+    assert!(whorl::ops::rebuild(&ls, 0.0).is_err());
+}

@@ -101,7 +101,8 @@ pub fn read_level_set(e: &LevelSetReadError) -> PyErr {
         LevelSetReadError::NoSuchGrid { path, name, .. }
         | LevelSetReadError::NotFloat { path, name, .. }
         | LevelSetReadError::NonUniform { path, name, .. }
-        | LevelSetReadError::Background { path, name, .. } => {
+        | LevelSetReadError::Background { path, name, .. }
+        | LevelSetReadError::Invalid { path, name, .. } => {
             vdb_format(message, path, None, Some(name))
         }
     }

@@ -372,9 +372,7 @@ pub fn contact<'py>(
         slope,
     };
     let c = py
-        .detach(|| {
-            whorl::ops::contact(a.level_set(), b.level_set(), &opts)
-        })
+        .detach(|| whorl::ops::contact(a.level_set(), b.level_set(), &opts))
         .map_err(|e| errors::argument(e.to_string()))?;
     let d = PyDict::new(py);
     d.set_item("report", json_value(py, &c.report)?)?;

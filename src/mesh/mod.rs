@@ -213,8 +213,29 @@ pub enum MeshError {
     },
 }
 
-/// Writes `mesh` to `path` in the format of its extension, atomically (the file appears
-/// complete or not at all).
+/// Why a mesh could not be encoded.
+#[derive(Debug, thiserror::Error)]
+pub enum EncodeError {
+    /// The mesh does not fit the format (binary glTF holds at most 4 GiB).
+    #[error("the mesh does not fit the format: {0}")]
+    TooLarge(String),
+    /// The writer failed.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+}
+
+/// Encodes `mesh` as `format` into any writer: the bytes [`write`] puts in a file.
+pub fn encode(mesh: &Mesh, format: Format, w: &mut impl std::io::Write) -> Result<(), EncodeError> {
+    match format {
+        Format::Ply => ply::write_ply(mesh, w)?,
+        Format::Obj => obj::write_obj(mesh, w)?,
+        Format::Glb => w.write_all(&gltf::encode_glb(mesh).map_err(EncodeError::TooLarge)?)?,
+    }
+    Ok(())
+}
+
+/// Writes `mesh` to `path` in the format of its extension ([`encode`]), atomically (the
+/// file appears complete or not at all).
 pub fn write(mesh: &Mesh, path: &Path) -> Result<(), MeshError> {
     let format =
         Format::from_path(path).ok_or_else(|| MeshError::UnknownFormat(path.to_path_buf()))?;
@@ -223,14 +244,14 @@ pub fn write(mesh: &Mesh, path: &Path) -> Result<(), MeshError> {
         source,
     };
     match format {
-        Format::Ply => crate::io::write_atomic(path, |w| ply::write_ply(mesh, w)).map_err(io),
-        Format::Obj => crate::io::write_atomic(path, |w| obj::write_obj(mesh, w)).map_err(io),
+        Format::Ply => crate::file::write_atomic(path, |w| ply::write_ply(mesh, w)).map_err(io),
+        Format::Obj => crate::file::write_atomic(path, |w| obj::write_obj(mesh, w)).map_err(io),
         Format::Glb => {
             let glb = gltf::encode_glb(mesh).map_err(|what| MeshError::TooLarge {
                 path: path.to_path_buf(),
                 what,
             })?;
-            crate::io::write_atomic(path, |w| std::io::Write::write_all(w, &glb)).map_err(io)
+            crate::file::write_atomic(path, |w| std::io::Write::write_all(w, &glb)).map_err(io)
         }
     }
 }

@@ -1,5 +1,5 @@
 //! Rendered images: the beauty and the per-pixel layers (AOVs), and their PNG and EXR
-//! writers. Both writers go through [`crate::io::write_atomic`].
+//! writers. Both writers go through [`crate::file::write_atomic`].
 //!
 //! # Layers
 //! Row-major, `y` down, one value per pixel, taken from the ray through the pixel's centre
@@ -73,7 +73,7 @@ pub fn write_srgb8_png(
     height: u32,
     rgb: &[u8],
 ) -> Result<(), RenderError> {
-    crate::io::write_atomic(path, |w| {
+    crate::file::write_atomic(path, |w| {
         encode_srgb8_png(w, width, height, rgb).map_err(io::Error::other)
     })
     .map_err(|source| RenderError::Write {
@@ -155,9 +155,9 @@ impl Image {
         ch
     }
 
-    /// Writes the beauty and layers as a single-part OpenEXR file (see the
-    /// [module docs](self)), atomically.
-    pub fn write_exr(&self, path: &Path) -> Result<(), RenderError> {
+    /// Encodes the beauty and layers as a single-part OpenEXR file (see the
+    /// [module docs](self)) into any seekable writer.
+    pub fn encode_exr<W: Write + std::io::Seek>(&self, w: W) -> Result<(), exr::error::Error> {
         use exr::prelude::*;
         let size = (self.width as usize, self.height as usize);
         let channels: SmallVec<[AnyChannel<FlatSamples>; 4]> = self
@@ -166,7 +166,7 @@ impl Image {
             .map(|(name, v)| AnyChannel::new(name, FlatSamples::F32(v)))
             .collect();
         let attrs = LayerAttributes {
-            software_name: Some(Text::from(crate::io::vdb::CREATOR)),
+            software_name: Some(Text::from(crate::file::CREATOR)),
             ..LayerAttributes::default()
         };
         let layer = Layer::new(
@@ -175,13 +175,16 @@ impl Image {
             Encoding::SMALL_LOSSLESS,
             AnyChannels::sort(channels),
         );
-        let image = exr::image::Image::from_layer(layer);
-        crate::io::write_atomic(path, |w| {
-            image.write().to_buffered(w).map_err(io::Error::other)
-        })
-        .map_err(|source| RenderError::Write {
-            path: path.to_path_buf(),
-            source,
-        })
+        exr::image::Image::from_layer(layer).write().to_buffered(w)
+    }
+
+    /// Writes [`Image::encode_exr`]'s file atomically.
+    pub fn write_exr(&self, path: &Path) -> Result<(), RenderError> {
+        crate::file::write_atomic(path, |w| self.encode_exr(w).map_err(io::Error::other)).map_err(
+            |source| RenderError::Write {
+                path: path.to_path_buf(),
+                source,
+            },
+        )
     }
 }

@@ -153,20 +153,6 @@ pub(super) struct Packed {
 /// leaf (inactive voxels ±`bg`, colour and part zero there), a block wholly inside an inactive
 /// −`bg` 8³ tile, a block wholly outside nothing. Outside the blocks, `tiles` decides: see
 /// [`emit_tiles`].
-impl Packed {
-    /// The packed grids as a level set placed by `transform` (the operations guarantee the
-    /// narrow-band invariant of what they pack).
-    pub fn into_level_set(self, transform: Transform, band: f64) -> LevelSet {
-        LevelSet::new_unchecked(LevelSetParts {
-            surface: self.surface,
-            color: self.color,
-            part: self.part,
-            transform,
-            band,
-        })
-    }
-}
-
 pub(super) fn pack(
     blocks: &Blocks,
     phi: &[f32],
@@ -205,6 +191,20 @@ pub(super) fn pack(
         surface,
         color: color_out,
         part: part_out,
+    }
+}
+
+impl Packed {
+    /// The packed grids as a level set placed by `transform` (the operations guarantee the
+    /// narrow-band invariant of what they pack).
+    pub fn into_level_set(self, transform: Transform, band: f64) -> LevelSet {
+        LevelSet::new_unchecked(LevelSetParts {
+            surface: self.surface,
+            color: self.color,
+            part: self.part,
+            transform,
+            band,
+        })
     }
 }
 
@@ -335,6 +335,28 @@ fn visit(
             }
         }
     }
+}
+
+/// Every block within `n` blocks (26-neighbourhood, Chebyshev) of a block of `set` that lies
+/// in the voxel box `within` (all of `set` when `None`); duplicates are left to
+/// [`Blocks::new`].
+pub(super) fn dilate(set: &[IVec3], n: i32, within: Option<(IVec3, IVec3)>) -> Vec<IVec3> {
+    let mut out = Vec::new();
+    for &o in set {
+        if let Some((lo, hi)) = within
+            && (o.cmplt(lo - IVec3::splat(LEAF_DIM)).any() || o.cmpgt(hi).any())
+        {
+            continue;
+        }
+        for dx in -n..=n {
+            for dy in -n..=n {
+                for dz in -n..=n {
+                    out.push(o + IVec3::new(dx, dy, dz) * LEAF_DIM);
+                }
+            }
+        }
+    }
+    out
 }
 
 /// `g` with voxel `i` moved to `i − d`: tiles through [`Grid::fill`] (coarsest tiles that fit,

@@ -185,7 +185,7 @@ pub fn contact(a: &LevelSet, b: &LevelSet, opts: &ContactOptions) -> Result<Cont
     // Stage 1: the blocks of both bands and of Ω; distances extended over them.
     let base: Vec<IVec3> = band::leaf_origins(&ia.surface)
         .chain(band::leaf_origins(&ib.surface))
-        .chain(dilate(&omega, 1, None))
+        .chain(band::dilate(&omega, 1, None))
         .collect();
     let blocks = Blocks::new(base.clone());
     // Distances are needed only around the contact: within the box of Ω grown by half its
@@ -220,7 +220,7 @@ pub fn contact(a: &LevelSet, b: &LevelSet, opts: &ContactOptions) -> Result<Cont
     let near_leaves: Vec<IVec3> = band::leaf_origins(&ia.surface)
         .chain(band::leaf_origins(&ib.surface))
         .collect();
-    let grown = dilate(&near_leaves, n, Some(reach));
+    let grown = band::dilate(&near_leaves, n, Some(reach));
     let blocks = {
         let mut all = base;
         all.extend(grown);
@@ -378,27 +378,6 @@ fn block_box(blocks: &[IVec3]) -> (IVec3, IVec3) {
         .reduce(IVec3::max)
         .unwrap_or(IVec3::ZERO);
     (lo, hi + IVec3::splat(LEAF_DIM - 1))
-}
-
-/// Every block within `n` blocks (26-neighbourhood, Chebyshev) of a block of `set` that lies
-/// in the voxel box `within` (all of `set` when `None`).
-fn dilate(set: &[IVec3], n: i32, within: Option<(IVec3, IVec3)>) -> Vec<IVec3> {
-    let mut out = Vec::new();
-    for &o in set {
-        if let Some((lo, hi)) = within
-            && (o.cmplt(lo - IVec3::splat(LEAF_DIM)).any() || o.cmpgt(hi).any())
-        {
-            continue;
-        }
-        for dx in -n..=n {
-            for dy in -n..=n {
-                for dz in -n..=n {
-                    out.push(o + IVec3::new(dx, dy, dz) * LEAF_DIM);
-                }
-            }
-        }
-    }
-    out
 }
 
 /// Count of Ω voxels and the two penetration depths, of A into B and of B into A (module

@@ -37,10 +37,13 @@ mod band;
 pub(crate) use band::{block_values, pack_leaf};
 pub mod contact;
 pub mod csg;
+pub mod fog;
+pub mod rebuild;
 pub mod volume;
 
 pub use contact::{Contact, ContactOptions, ContactReport, bulge, contact};
 pub use csg::{CsgOp, csg};
+pub use rebuild::{MAX_REBUILD_BAND, rebuild};
 pub use volume::volume;
 
 /// What can go wrong in an operation between two grids.

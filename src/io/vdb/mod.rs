@@ -66,7 +66,7 @@ pub const FILE_VERSION: u32 = 224;
 /// The oldest file format version the reader accepts (per-grid compression flags, 222).
 pub const MIN_FILE_VERSION: u32 = 222;
 /// The `creator` metadata Whorl writes: `whorl <version>`.
-pub const CREATOR: &str = concat!("whorl ", env!("CARGO_PKG_VERSION"));
+pub use crate::file::CREATOR;
 
 /// Compression flag: zlib-compressed value blocks (`COMPRESS_ZIP`).
 pub const COMPRESS_ZIP: u32 = 0x1;

@@ -307,5 +307,5 @@ pub fn encode_png<W: io::Write>(img: &Image, w: W) -> io::Result<()> {
 /// Draws the histogram of `report` and writes it to `path` as PNG, atomically.
 pub fn write_histogram_png(path: &Path, report: &Report, style: &HistogramStyle) -> io::Result<()> {
     let img = draw_histogram(report, style);
-    crate::io::write_atomic(path, |w| encode_png(&img, w))
+    crate::file::write_atomic(path, |w| encode_png(&img, w))
 }
