@@ -224,7 +224,7 @@ pub enum EncodeError {
     Io(#[from] std::io::Error),
 }
 
-/// Encodes `mesh` as `format` into any writer: the bytes [`write`] puts in a file.
+/// Encodes `mesh` as `format` into any writer: the bytes [`write()`] puts in a file.
 pub fn encode(mesh: &Mesh, format: Format, w: &mut impl std::io::Write) -> Result<(), EncodeError> {
     match format {
         Format::Ply => ply::write_ply(mesh, w)?,
