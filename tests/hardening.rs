@@ -225,6 +225,11 @@ fn every_writer_goes_through_write_atomic_into_a_fifo() {
 /// `src` with a deterministic share of its surface values replaced by `pick(i)` (i counts the
 /// values visited); the other grids unchanged.
 fn poisoned(src: &Path, dst: &Path, pick: impl Fn(u64) -> Option<f32> + Sync) {
+    remapped(src, dst, |i, v| pick(i).unwrap_or(v));
+}
+
+/// `src` with every surface value `v` replaced by `f(i, v)`, i a hash of the value's bits.
+fn remapped(src: &Path, dst: &Path, f: impl Fn(u64, f32) -> f32 + Sync) {
     let mut file = vdb::read(src).unwrap();
     let counter = std::sync::atomic::AtomicU64::new(0);
     for g in &mut file.grids {
@@ -238,7 +243,7 @@ fn poisoned(src: &Path, dst: &Path, pick: impl Fn(u64) -> Option<f32> + Sync) {
             // A hash of the value's bits (deterministic at any thread count).
             let i = (v.to_bits() as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40;
             counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            pick(i).unwrap_or(v)
+            f(i, v)
         });
         g.data = GridData::Float(new);
     }
@@ -326,6 +331,66 @@ fn nan_and_extreme_values_never_panic_a_stage() {
             let a: Vec<&str> = args.iter().map(String::as_str).collect();
             watched(120, &a).assert_sane();
         }
+    }
+}
+
+// ---- 4: thickness bounded by its input's size, whatever the values -------------------------
+
+#[test]
+fn thickness_of_mangled_values_ends_in_bounded_time() {
+    // Finite values far beyond the band (distances of 10⁶ voxels), sign flips and the
+    // extremes: the balls painted from such distances once made the paint stage walk a
+    // box of 10¹⁸ units (or wrap its walk at i32::MAX and never end).
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let src = sphere(d);
+    let variants: [(&str, fn(u64, f32) -> f32); 4] = [
+        ("far", |i, v| match i % 20 {
+            0 => -1e6,
+            1 => 1e6,
+            2 => -1e3,
+            3 => -50.0,
+            _ => v,
+        }),
+        ("flip", |i, v| if i % 10 == 0 { -v } else { v }),
+        ("mix", |i, v| match i % 16 {
+            0 => 3e38,
+            1 => -3e38,
+            2 => f32::NAN,
+            3 => -v,
+            4 => -1e6,
+            5 => 1e9,
+            6 => -1e9,
+            7 => f32::NEG_INFINITY,
+            _ => v,
+        }),
+        ("deep", |i, v| if i % 3 == 0 { -1e7 } else { v }),
+    ];
+    for (name, f) in variants {
+        let m = d.join(format!("{name}.vdb"));
+        remapped(&src, &m, f);
+        let json = d.join(format!("{name}.json"));
+        let out = d.join(format!("{name}.t.vdb"));
+        watched(
+            60,
+            &[
+                "thickness",
+                s(&m),
+                "--report",
+                s(&json),
+                "-o",
+                s(&out),
+                "--histogram",
+                s(&d.join(format!("{name}.h.png"))),
+                "--mesh",
+                s(&d.join(format!("{name}.ply"))),
+                "--preview",
+                s(&d.join(format!("{name}.p.png"))),
+                "--size",
+                "64x48",
+            ],
+        )
+        .assert_sane();
     }
 }
 

@@ -71,27 +71,50 @@ pub(super) fn paint(dist: &Grid<f32>, balls: &mut [Ball], limit: f32, slack: f32
             }
         }
     }
-    // Ball lists per unit, in ball order.
+    // Ball lists per unit, in ball order. A ball's box is walked unit by unit (in i64, so
+    // that a radius taken from a garbage distance cannot wrap the walk) when it spans fewer
+    // unit keys than there are units, and otherwise the units are tested one by one: the
+    // work per ball is bounded by the number of units whatever its radius.
     let mut lists: Vec<Vec<u32>> = vec![Vec::new(); units.len()];
     for (bi, b) in balls.iter().enumerate() {
         let re = b.r + slack;
         let lo = (b.c - re).ceil().as_ivec3();
         let hi = (b.c + re).floor().as_ivec3();
         let k0 = unit_key(lo);
-        let mut x = k0[0];
-        while x <= hi.x {
-            let mut y = k0[1];
-            while y <= hi.y {
-                let mut z = k0[2];
-                while z <= hi.z {
-                    if let Some(&u) = index.get(&[x, y, z]) {
+        let span = |a: i32, b: i32, step: i32| {
+            if b < a {
+                0
+            } else {
+                (b as i64 - a as i64) / step as i64 + 1
+            }
+        };
+        let keys = span(k0[0], hi.x, UNIT_X)
+            .saturating_mul(span(k0[1], hi.y, UNIT_YZ))
+            .saturating_mul(span(k0[2], hi.z, UNIT_YZ));
+        if keys > units.len() as i64 {
+            let extent = IVec3::new(UNIT_X - 1, UNIT_YZ - 1, UNIT_YZ - 1);
+            for (u, list) in units.iter().zip(lists.iter_mut()) {
+                let (ulo, uhi) = (u.0, u.0 + extent);
+                if !(ulo.cmpgt(hi).any() || uhi.cmplt(lo).any()) {
+                    list.push(bi as u32);
+                }
+            }
+            continue;
+        }
+        let mut x = k0[0] as i64;
+        while x <= hi.x as i64 {
+            let mut y = k0[1] as i64;
+            while y <= hi.y as i64 {
+                let mut z = k0[2] as i64;
+                while z <= hi.z as i64 {
+                    if let Some(&u) = index.get(&[x as i32, y as i32, z as i32]) {
                         lists[u].push(bi as u32);
                     }
-                    z += UNIT_YZ;
+                    z += UNIT_YZ as i64;
                 }
-                y += UNIT_YZ;
+                y += UNIT_YZ as i64;
             }
-            x += UNIT_X;
+            x += UNIT_X as i64;
         }
     }
 
