@@ -336,6 +336,9 @@ fn nan_and_extreme_values_never_panic_a_stage() {
 
 // ---- 4: thickness bounded by its input's size, whatever the values -------------------------
 
+/// How to replace one value, by its hash and the value (see [`remapped`]).
+type Remap = fn(u64, f32) -> f32;
+
 #[test]
 fn thickness_of_mangled_values_ends_in_bounded_time() {
     // Finite values far beyond the band (distances of 10⁶ voxels), sign flips and the
@@ -344,7 +347,7 @@ fn thickness_of_mangled_values_ends_in_bounded_time() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let src = sphere(d);
-    let variants: [(&str, fn(u64, f32) -> f32); 4] = [
+    let variants: [(&str, Remap); 4] = [
         ("far", |i, v| match i % 20 {
             0 => -1e6,
             1 => 1e6,
