@@ -33,7 +33,7 @@ use glam::IVec3;
 
 use super::{Grid, GridValue, LevelSet, Transform};
 
-mod band;
+pub(crate) mod band;
 pub(crate) use band::{block_values, pack_leaf};
 pub mod contact;
 pub mod csg;

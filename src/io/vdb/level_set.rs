@@ -370,8 +370,7 @@ pub enum LevelSetReadError {
         /// The background found.
         background: f32,
     },
-    /// The transform's voxel size or origin is not finite and positive, or an attribute grid
-    /// is not on the surface's topology.
+    /// The transform's voxel size or origin is not finite and positive.
     #[error("the grid \"{name}\" of {path} is not a usable level set: {source}")]
     Invalid {
         /// The file.
@@ -521,12 +520,10 @@ pub fn level_set_from_file(
         };
         return Err(invalid(&name, source));
     }
-    if color.as_ref().is_some_and(|c| !surface.same_leaf_layout(c)) {
-        return Err(invalid("color", LevelSetError::Topology("colour")));
-    }
-    if part.as_ref().is_some_and(|p| !surface.same_leaf_layout(p)) {
-        return Err(invalid("part", LevelSetError::Topology("part")));
-    }
+    // Attribute grids written by other tools need not share the surface's leaves and masks:
+    // they are read at the surface's voxels (their tiles and background elsewhere).
+    let color = color.map(|c| on_layout_of(&surface, c));
+    let part = part.map(|p| on_layout_of(&surface, p));
     let (has_color, has_part) = (color.is_some(), part.is_some());
     let h = t.voxel_size;
     let level_set = LevelSet::new_unchecked(LevelSetParts {
@@ -544,4 +541,18 @@ pub fn level_set_from_file(
         has_part,
         others: file.grids,
     })
+}
+
+/// `attr` on the leaf layout of `surface` (same leaves, same active masks): itself when it
+/// already is, else its values read at each of the surface's leaf voxels.
+fn on_layout_of<T: crate::grid::GridValue>(surface: &Grid<f32>, attr: Grid<T>) -> Grid<T> {
+    if surface.same_leaf_layout(&attr) {
+        return attr;
+    }
+    let mut out = surface.topology_copy(attr.background());
+    for (li, mut leaf) in out.leaves_mut().enumerate() {
+        let values = crate::grid::ops::band::block_values(&attr, surface.leaf(li).origin());
+        leaf.values_mut().copy_from_slice(&values);
+    }
+    out
 }
