@@ -75,12 +75,12 @@ def test_refusals(plan, tmp_path):
 
 def test_a_parameter_file_plans_as_on_the_command_line(tmp_path, cli):
     params = tmp_path / "shell.ron"
-    params.write_text("(v_count: 5, textures: false)")
-    mine = whorl.TilePlan.make("murex", 48, params_file=params, params={"w_count": 3})
-    cli("plan", "murex", "--res", "48", "--params", params, "--param", "w_count=3",
+    params.write_text("(textures: false)")
+    mine = whorl.TilePlan.make("murex", 48, params_file=params, params={"v_count": 4})
+    cli("plan", "murex", "--res", "48", "--params", params, "--param", "v_count=4",
         "-o", tmp_path / "plan.json")
     theirs = whorl.TilePlan.load(tmp_path / "plan.json")
     assert mine.hash == theirs.hash
     # The file is part of what fixes the bytes: without it, another plan.
-    without = whorl.TilePlan.make("murex", 48, params={"w_count": 3})
+    without = whorl.TilePlan.make("murex", 48, params={"v_count": 4})
     assert without.hash != mine.hash
