@@ -133,17 +133,7 @@ impl TiledWriter {
             leaves: 0,
         };
         for (grid, is_real) in names {
-            let p = dir.join(format!(
-                ".{}.tmp{}.{grid}",
-                name.to_string_lossy(),
-                std::process::id()
-            ));
-            let f = std::fs::OpenOptions::new()
-                .read(true)
-                .write(true)
-                .create(true)
-                .truncate(true)
-                .open(&p)?;
+            let (p, f) = spill_file(&dir, name, grid)?;
             w.spill_paths.push(p);
             w.spilled.push(super::write::Spilled::new(f, opts, is_real));
         }
@@ -555,4 +545,25 @@ fn on_layout_of<T: crate::grid::GridValue>(surface: &Grid<f32>, attr: Grid<T>) -
         leaf.values_mut().copy_from_slice(&values);
     }
     out
+}
+
+/// Creates (or truncates) the spill file of one grid of the output `name` in `dir`:
+/// `.NAME.tmp<pid>.<grid>`, the name `remove_stale_temporaries` recognises.
+pub(super) fn spill_file(
+    dir: &Path,
+    name: &std::ffi::OsStr,
+    grid: &str,
+) -> std::io::Result<(std::path::PathBuf, std::fs::File)> {
+    let p = dir.join(format!(
+        ".{}.tmp{}.{grid}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .open(&p)?;
+    Ok((p, f))
 }

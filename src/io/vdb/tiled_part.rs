@@ -584,17 +584,7 @@ impl Assembler {
             next_tile: 0,
         };
         for (grid, _) in &GRIDS[..if fog { 4 } else { 3 }] {
-            let p = dir.join(format!(
-                ".{}.tmp{}.{grid}",
-                name.to_string_lossy(),
-                std::process::id()
-            ));
-            let f = std::fs::OpenOptions::new()
-                .read(true)
-                .write(true)
-                .create(true)
-                .truncate(true)
-                .open(&p)?;
+            let (p, f) = super::level_set::spill_file(&dir, name, grid)?;
             a.spill_paths.push(p);
             a.grids.push(Gathered {
                 node16: Vec::new(),
