@@ -64,15 +64,19 @@ fn bench_writers_and_adaptivity(c: &mut Criterion) {
     g.bench_function("ply", |b| {
         b.iter(|| {
             let mut out = Vec::new();
-            mesh::ply::write_ply(black_box(&m), &mut out).unwrap();
+            mesh::encode(black_box(&m), mesh::Format::Ply, &mut out).unwrap();
             out
         })
     });
     g.bench_function("glb", |b| {
-        b.iter(|| mesh::gltf::encode_glb(black_box(&m)).unwrap())
+        b.iter(|| {
+            let mut out = Vec::new();
+            mesh::encode(black_box(&m), mesh::Format::Glb, &mut out).unwrap();
+            out
+        })
     });
     g.bench_function("adaptivity-0.5", |b| {
-        b.iter(|| mesh::adapt::simplify(black_box(&m), ls.voxel_size(), 0.5))
+        b.iter(|| mesh::simplify(black_box(&m), ls.voxel_size(), 0.5))
     });
     g.finish();
 }

@@ -10,11 +10,8 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use whorl::blobtree::Model;
-use whorl::level_set::narrow_band;
-use whorl::models::builtin;
 use whorl::render::{RenderOptions, render};
-use whorl::sample::{SampleOptions, sample};
+use whorl::{BuildOptions, ModelSpec};
 
 /// CPU seconds used by this process so far (user + system; Linux only), for a number less
 /// sensitive than wall time to other load on the machine.
@@ -26,9 +23,10 @@ fn cpu_seconds() -> Option<f64> {
 }
 
 fn bench(c: &mut Criterion) {
-    let model = Model::compile(&builtin("helix-1000").expect("built-in")).expect("compiles");
-    let opts = SampleOptions::for_resolution(&model, 512, 3.0).expect("options");
-    let ls = narrow_band(sample(&model, &opts).expect("samples"), &Default::default());
+    let opts = BuildOptions::at_resolution(512).band(3.0);
+    let ls = whorl::build(&ModelSpec::builtin("helix-1000"), &opts)
+        .expect("builds")
+        .into_level_set();
     let ro = RenderOptions {
         azimuth: 60.0,
         elevation: 35.0,

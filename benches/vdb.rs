@@ -22,12 +22,19 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use whorl::io::vdb::{self, Compression, GridClass, GridData, VdbGrid, VdbTransform, WriteOptions};
 use whorl::level_set::LevelSet;
 
+/// The level-set grids with the fog volume.
+fn fog() -> whorl::io::vdb::VdbOptions {
+    whorl::io::vdb::VdbOptions {
+        fog: true,
+        ..Default::default()
+    }
+}
+
 fn level_set() -> LevelSet {
-    let model =
-        whorl::blobtree::Model::compile(&whorl::models::builtin("sphere").unwrap()).unwrap();
-    let opts = whorl::sample::SampleOptions::for_resolution(&model, 128, 3.0).unwrap();
-    let s = whorl::sample::sample(&model, &opts).unwrap();
-    whorl::level_set::narrow_band(s, &Default::default())
+    let opts = whorl::BuildOptions::at_resolution(128).band(3.0);
+    whorl::build(&whorl::ModelSpec::builtin("sphere"), &opts)
+        .unwrap()
+        .into_level_set()
 }
 
 fn opts(compression: Compression, half: bool) -> WriteOptions {
@@ -48,7 +55,7 @@ fn bench(c: &mut Criterion) {
         GridData::Float(ls.surface().clone()),
     )];
     let surface: Vec<_> = surface.iter().map(VdbGrid::as_ref).collect();
-    let all = vdb::level_set_grids(&ls, true);
+    let all = vdb::level_set_grids(&ls, &fog());
     let all: Vec<_> = all.iter().map(VdbGrid::as_ref).collect();
 
     let variants = [
@@ -80,7 +87,7 @@ fn bench(c: &mut Criterion) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/vdb-bench");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("sphere128.vdb");
-    vdb::write_level_set(&path, &ls, false, &WriteOptions::default()).unwrap();
+    vdb::write_level_set(&path, &ls, &Default::default()).unwrap();
     let tool = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/vdb_openvdb.py");
     match std::process::Command::new("/usr/bin/python3")
         .arg(&tool)

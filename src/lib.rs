@@ -36,6 +36,7 @@ pub mod mesh;
 pub mod models;
 pub mod ops;
 pub mod pipeline;
+pub mod progress;
 pub mod render;
 pub mod sample;
 pub mod tiled;

@@ -8,9 +8,10 @@
 //! The implementations live next to the data they work on (`grid::ops`, `level_set`); this
 //! module is the place to find them.
 
+pub use crate::grid::ops::volume::{grid_volume, inside_fraction};
 pub use crate::grid::ops::{
     Contact, ContactOptions, ContactReport, CsgOp, MAX_REBUILD_BAND, OpsError, bulge, contact, csg,
-    lattice_offset, rebuild, volume,
+    lattice_offset, rebuild, shift_grid, volume,
 };
 pub use crate::level_set::{NarrowBandOptions, narrow_band_of_grids};
 

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::process::Command;
 
 use glam::Vec3A;
-use whorl::blobtree::scene::Scene;
+use whorl::blobtree::Scene;
 use whorl::blobtree::{Evaluator, Model, Want};
 
 fn whorl(args: &[&str]) -> std::process::Output {

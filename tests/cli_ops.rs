@@ -7,15 +7,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use glam::{DVec3, IVec3};
-use whorl::blobtree::{Model, Node};
-use whorl::grid::ops::shift_grid;
-use whorl::grid::ops::volume::grid_volume;
+use whorl::blobtree::Node;
 use whorl::grid::{Accessor, Grid, LevelSet, Transform};
 use whorl::io::vdb::{
     self, GridClass, GridData, GridDataRef, VdbGridRef, VdbTransform, WriteOptions,
 };
-use whorl::level_set::{NarrowBandOptions, narrow_band};
-use whorl::sample::{SampleOptions, sample};
+use whorl::ops::{grid_volume, shift_grid};
+use whorl::{BuildOptions, ModelSpec};
 
 const H: f64 = 1.0 / 40.0;
 const CA: DVec3 = DVec3::new(-0.3, 0.0, 0.0);
@@ -29,9 +27,10 @@ fn ball(c: DVec3, r: f64, color: [f64; 3], part: i32, h: f64) -> LevelSet {
     let n = Node::point(c.to_array(), r)
         .with_color(color)
         .with_part(part);
-    let m = Model::compile(&n).unwrap();
-    let s = sample(&m, &SampleOptions::new(h, 3.0).unwrap()).unwrap();
-    narrow_band(s, &NarrowBandOptions::default())
+    let opts = BuildOptions::at_voxel_size(h).band(3.0);
+    whorl::build(&ModelSpec::node("ball", n), &opts)
+        .unwrap()
+        .into_level_set()
 }
 
 /// Writes a level set whose voxel `i` is at world `i·h`, stored on an index space shifted by

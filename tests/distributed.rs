@@ -273,7 +273,15 @@ fn refusals_are_clear_errors_and_write_nothing() {
             .unwrap()
             .extend(c["cells"].as_array().unwrap().iter().cloned());
     });
-    for p in [&bad_hash, &bad_res, &bad_tiles] {
+    // A surface box moved by a voxel (the hash covers it), and one that is no box.
+    let bad_box = edit("box.json", &|v| {
+        let x = v["surface_box"][1][0].as_f64().unwrap();
+        v["surface_box"][1][0] = (x + v["voxel_size"].as_f64().unwrap()).into();
+    });
+    let nan_box = edit("nan_box.json", &|v| {
+        v["surface_box"][0] = [1e30, -1e30, 0.0].into()
+    });
+    for p in [&bad_hash, &bad_res, &bad_tiles, &bad_box, &nan_box] {
         refused(
             &[
                 "build",

@@ -16,17 +16,17 @@
 //!   the same (u, v) region, within 8-bit rounding and the display shoulder).
 
 use glam::{DQuat, DVec3};
-use whorl::blobtree::{Model, Node, shell_textures};
+use whorl::blobtree::{Node, shell_textures};
 use whorl::grid::LevelSet;
-use whorl::level_set::narrow_band;
 use whorl::models::murex::{self, MurexParams};
-use whorl::sample::{SampleOptions, sample};
+use whorl::{BuildOptions, ModelSpec};
 
 /// Samples `tree` at `res` voxels along its longest side.
 fn level_set(tree: &Node, res: u32) -> LevelSet {
-    let m = Model::compile(tree).unwrap();
-    let opts = SampleOptions::for_resolution(&m, res, 3.0).unwrap();
-    narrow_band(sample(&m, &opts).unwrap(), &Default::default())
+    let spec = ModelSpec::node("test", tree.clone());
+    whorl::build(&spec, &BuildOptions::at_resolution(res).band(3.0))
+        .unwrap()
+        .into_level_set()
 }
 
 /// Whether world point `p` is inside the level set (nearest voxel's φ < 0).
@@ -57,7 +57,7 @@ fn no_spines() -> MurexParams {
 #[test]
 fn the_canal_is_long_and_slender() {
     let p = no_spines();
-    let ls = level_set(&murex::murex(&p, 1), 160);
+    let ls = level_set(&murex::murex(&p, 1).unwrap(), 160);
     let h = ls.voxel_size();
     let s = p.spiral();
     let te = murex::end_angle(&p);
@@ -141,15 +141,16 @@ fn the_aperture_is_an_oval_taller_than_wide() {
     let sections = || -> Node {
         murex::body_from_sections(
             (1..=p.v_count)
-                .map(|v| murex::vb_whorl(&p, 1, w, v))
+                .map(|v| murex::vb_whorl(&p, 1, w, v).unwrap())
                 .collect(),
         )
+        .unwrap()
     };
-    let up = |n: Node| murex::upright(n, murex::end_angle(&p));
+    let up = |n: Node| murex::upright(n, murex::end_angle(&p)).unwrap();
     let res = 160;
     let uncut = level_set(&up(sections()), res);
-    let opened = level_set(&up(murex::body_with_opening(&p, sections())), res);
-    let walled = level_set(&up(murex::body_with_aperture(&p, sections())), res);
+    let opened = level_set(&up(murex::body_with_opening(&p, sections()).unwrap()), res);
+    let walled = level_set(&up(murex::body_with_aperture(&p, sections()).unwrap()), res);
     let (w0, h0) = opening_extent(&uncut, &opened, &p);
     let (w1, h1) = opening_extent(&uncut, &walled, &p);
     assert!(
@@ -170,7 +171,7 @@ fn the_apex_is_closed() {
     let p = no_spines();
     let s = p.spiral();
     // Upright, the axis is the y axis; the first instance sits at height H(θ_g).
-    let ls = level_set(&murex::murex(&p, 1), 160);
+    let ls = level_set(&murex::murex(&p, 1).unwrap(), 160);
     let y = -s.height(p.theta_g() + 0.5 * p.theta_varix);
     assert!(
         inside(&ls, DVec3::new(0.0, y, 0.0)),

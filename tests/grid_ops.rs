@@ -19,21 +19,21 @@ mod ball_util;
 use ball_util::{Ball, ball_volume, lens_volume};
 
 use glam::{DVec3, IVec3};
-use whorl::blobtree::{Model, Node};
-use whorl::grid::ops::{
+use whorl::blobtree::Node;
+use whorl::grid::{Accessor, LevelSet, TileLevel, Transform};
+use whorl::ops::{
     Contact, ContactOptions, CsgOp, OpsError, bulge, contact, csg, lattice_offset, volume,
 };
-use whorl::grid::{Accessor, LevelSet, TileLevel, Transform};
-use whorl::level_set::narrow_band;
-use whorl::sample::{SampleOptions, sample};
+use whorl::{BuildOptions, ModelSpec};
 
 const BAND: f64 = 3.0;
 
 fn sphere(ball: Ball, h: f64) -> LevelSet {
     let tree = Node::point([0.0, 0.0, 0.0], ball.r).translate(ball.c.to_array());
-    let model = Model::compile(&tree).unwrap();
-    let opts = SampleOptions::new(h, BAND).unwrap();
-    narrow_band(sample(&model, &opts).unwrap(), &Default::default())
+    let opts = BuildOptions::at_voxel_size(h).band(BAND);
+    whorl::build(&ModelSpec::node("ball", tree), &opts)
+        .unwrap()
+        .into_level_set()
 }
 
 /// The crease of two intersecting spheres: the plane's distance `x0` from `a.c` along the

@@ -116,7 +116,7 @@ fn openvdb_spheres_work_as_inputs() {
             Transform::new(h, DVec3::ZERO),
             "the result has A's transform"
         );
-        let v = whorl::grid::ops::volume::grid_volume(&g, h);
+        let v = whorl::ops::grid_volume(&g, h);
         let rel = (v - expected) / expected;
         eprintln!(
             "OpenVDB inputs, {op}: volume {v:.5} vs {expected:.5} ({:+.3} %)",
@@ -140,8 +140,8 @@ fn openvdb_spheres_work_as_inputs() {
     let (sb, _) = read_float(path, "surface_b");
     let (a0, _) = read_float(std::path::Path::new(&p("ca.vdb")), "surface");
     let (va0, va1) = (
-        whorl::grid::ops::volume::grid_volume(&a0, h),
-        whorl::grid::ops::volume::grid_volume(&sa, h),
+        whorl::ops::grid_volume(&a0, h),
+        whorl::ops::grid_volume(&sa, h),
     );
     let rel = (va1 - va0) / va0;
     eprintln!(

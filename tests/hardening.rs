@@ -63,6 +63,12 @@ impl Run {
 
 /// Runs whorl with `args` under a `seconds` watchdog and the address-space cap.
 fn watched(seconds: u32, args: &[&str]) -> Run {
+    watched_program(seconds, Path::new(env!("CARGO_BIN_EXE_whorl")), args, &[])
+}
+
+/// Runs `program` with `args` and the environment variables `envs` under a `seconds`
+/// watchdog and the address-space cap.
+fn watched_program(seconds: u32, program: &Path, args: &[&str], envs: &[(&str, &str)]) -> Run {
     let out = Command::new("timeout")
         .arg("-s")
         .arg("KILL")
@@ -70,10 +76,11 @@ fn watched(seconds: u32, args: &[&str]) -> Run {
         .arg("sh")
         .arg("-c")
         .arg(format!("ulimit -v {AS_LIMIT_KB}; exec \"$0\" \"$@\""))
-        .arg(env!("CARGO_BIN_EXE_whorl"))
+        .arg(program)
         .args(args)
+        .envs(envs.iter().copied())
         .output()
-        .expect("run whorl under timeout");
+        .expect("run a child under timeout");
     // `timeout -s KILL` exits 137 when it had to kill.
     let out = if out.status.code() == Some(137) {
         Output {
@@ -231,7 +238,6 @@ fn poisoned(src: &Path, dst: &Path, pick: impl Fn(u64) -> Option<f32> + Sync) {
 /// `src` with every surface value `v` replaced by `f(i, v)`, i a hash of the value's bits.
 fn remapped(src: &Path, dst: &Path, f: impl Fn(u64, f32) -> f32 + Sync) {
     let mut file = vdb::read(src).unwrap();
-    let counter = std::sync::atomic::AtomicU64::new(0);
     for g in &mut file.grids {
         if g.name != "surface" {
             continue;
@@ -242,7 +248,6 @@ fn remapped(src: &Path, dst: &Path, f: impl Fn(u64, f32) -> f32 + Sync) {
         let new = grid.map_values(|v: f32| {
             // A hash of the value's bits (deterministic at any thread count).
             let i = (v.to_bits() as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40;
-            counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             f(i, v)
         });
         g.data = GridData::Float(new);
@@ -410,11 +415,11 @@ fn every_murex_parameter_at_its_extremes_errs_or_builds() {
             // Scalars take the number; arrays get it in every slot (same shape).
             let value = replace_numbers(&current, x);
             match p.set(name, &value) {
-                Err(e) => assert!(!e.is_empty()),
+                Err(e) => assert!(!e.to_string().is_empty()),
                 Ok(()) => {
                     // Accepted: building the tree must not panic either (compile checks it).
                     let r = std::panic::catch_unwind(|| {
-                        whorl::models::murex::try_build(&p, 1)
+                        whorl::models::murex::murex(&p, 1)
                             .map(|n| whorl::blobtree::Model::compile(&n).map(|_| ()))
                     });
                     if r.is_err() {
@@ -443,6 +448,116 @@ fn every_murex_parameter_at_its_extremes_errs_or_builds() {
     );
     r.assert_refused("spine_radius");
     assert!(files_in(dir.path()).is_empty());
+
+    // Values each in range that together grow the spiral past the coordinates a node may
+    // hold (ρ = 10 over 64 whorls: R = R₀·10⁶⁴): an error from the checked constructors.
+    let lists = |v: &str| vec![format!("[{v}]"); 64].join(", ");
+    let text = format!(
+        "(rho: 10.0, w_count: 64, spine_angles: [{}], spine_sizes: [{}])",
+        lists("0.0"),
+        lists("1.0")
+    );
+    let p = whorl::models::murex::MurexParams::from_ron_str(&text).expect("each value in range");
+    let e = whorl::models::murex::murex(&p, 1).expect_err("R₀·10⁶⁴ is no coordinate");
+    assert!(matches!(e, whorl::models::ParamsError::Node(_)), "{e:?}");
+    let file = dir.path().join("grown.ron");
+    std::fs::write(&file, &text).unwrap();
+    let out = dir.path().join("m.vdb");
+    let r = watched(
+        60,
+        &[
+            "build",
+            "murex",
+            "--res",
+            "16",
+            "--params",
+            s(&file),
+            "-o",
+            s(&out),
+        ],
+    );
+    r.assert_refused("out of range");
+    assert!(!out.exists());
+}
+
+/// Set in a child of this test binary: the anemone parameter whose extremes it tries.
+const ANEMONE_CHILD: &str = "WHORL_HARDENING_ANEMONE_PARAMETER";
+
+#[test]
+fn every_anemone_parameter_at_its_extremes_errs_or_builds() {
+    let me = "every_anemone_parameter_at_its_extremes_errs_or_builds";
+    if let Ok(name) = std::env::var(ANEMONE_CHILD) {
+        anemone_extremes(&name);
+        return;
+    }
+    // One child per parameter, each under the watchdog: a hang, an abort or a panic fails
+    // the test and names the parameter (the child's last line names the value).
+    let names: Vec<String> = anemone_fields(&whorl::models::anemone::AnemoneParams::default())
+        .into_iter()
+        .map(|(k, _)| k)
+        .collect();
+    assert!(names.len() > 20, "{names:?}");
+    let exe = std::env::current_exe().unwrap();
+    for name in &names {
+        let r = watched_program(
+            60,
+            &exe,
+            &[me, "--exact", "--nocapture", "--test-threads", "1"],
+            &[(ANEMONE_CHILD, name)],
+        );
+        assert!(
+            r.ok()
+                && r.stdout()
+                    .contains(&format!("anemone {name}: 8 values tried")),
+            "anemone parameter {name}: {:?}\n{}\n{}",
+            r.out.status,
+            r.stdout(),
+            r.stderr()
+        );
+    }
+}
+
+/// The fields of anemone parameters as RON values, in order.
+fn anemone_fields(p: &whorl::models::anemone::AnemoneParams) -> Vec<(String, ron::Value)> {
+    let v: ron::Value = ron::from_str(&ron::to_string(p).unwrap()).unwrap();
+    let ron::Value::Map(m) = v else {
+        panic!("params are a struct")
+    };
+    m.iter()
+        .map(|(k, v)| match k {
+            ron::Value::String(s) => (s.clone(), v.clone()),
+            _ => panic!("a field name"),
+        })
+        .collect()
+}
+
+/// The child's work: parameter `name` at each extreme, from RON text; refused (by the
+/// reader or by the scene builder, with a message) or built and compiled, never a panic.
+fn anemone_extremes(name: &str) {
+    use whorl::models::anemone::{AnemoneParams, scene};
+    let extremes = ["0", "-1", "1e10", "-1e10", "NaN", "inf", "-inf", "1e-300"];
+    let fields = anemone_fields(&AnemoneParams::default());
+    let current = fields
+        .iter()
+        .find(|(k, _)| k == name)
+        .map(|(_, v)| ron::to_string(v).unwrap())
+        .unwrap_or_else(|| panic!("no field {name}"));
+    for x in extremes {
+        let value = replace_numbers(&current, x);
+        eprintln!("anemone {name} = {value}");
+        let Ok(p) = ron::from_str::<AnemoneParams>(&format!("({name}: {value})")) else {
+            continue; // e.g. a negative count: refused by the reader
+        };
+        match scene(&p, 1) {
+            Err(e) => assert!(!e.to_string().is_empty()),
+            Ok(sc) => {
+                for n in [&sc.pair.a, &sc.pair.b] {
+                    whorl::blobtree::Model::compile(n).expect("a built scene compiles");
+                }
+            }
+        }
+    }
+    println!("anemone {name}: {} values tried", extremes.len());
 }
 
 /// The RON value of parameter `name` of `p`.
@@ -477,6 +592,94 @@ fn replace_numbers(text: &str, x: &str) -> String {
         }
     }
     out
+}
+
+// ---- 9: positions in scene errors ---------------------------------------------------------
+
+/// The 1-based line and column (in characters) where `marker` first occurs in `text`.
+fn position_of(text: &str, marker: &str) -> (usize, usize) {
+    let i = text
+        .find(marker)
+        .unwrap_or_else(|| panic!("{marker} in the scene"));
+    let line = text[..i].matches('\n').count() + 1;
+    let col = text[..i].rsplit('\n').next().unwrap().chars().count() + 1;
+    (line, col)
+}
+
+#[test]
+fn scene_errors_name_the_node_and_its_line_and_column() {
+    const POINT: &str = "Primitive(skeleton: Point(center: (0.0, 0.0, 0.0)), radius: 1.0)";
+    // (scene, the text where the error is, what the message must say). A rule checked on the
+    // finished tree points at the node's variant name; a value refused while reading (a
+    // number of a checked constructor) where RON's reader stopped: the character after a
+    // number, the closing parenthesis of a struct. `marker|` marks the place just after the
+    // marker.
+    let cases = [
+        // A radius refused by its checked type, in a nested primitive.
+        (
+            format!(
+                "Scene(root: Union(children: [\n  {POINT},\n  Blend(children: [\n    Primitive(skeleton: Point(center: (0.0, 0.0, 0.0)), radius: -2.0)])]))\n"
+            ),
+            "radius: -2.0|",
+            "Primitive at Union[1]/Blend[0]: a radius must be > 0",
+        ),
+        // Blend groups refused by the controlled blend's checked constructor.
+        (
+            format!(
+                "Scene(root: Translate(offset: (0.0, 1.0, 0.0), child:\n  Controlled(groups: [[0, 5]], children: [{POINT}])))\n"
+            ),
+            "radius: 1.0)]|",
+            "Controlled at Translate[0]: blend group 0 names child 5",
+        ),
+        // An operator with no children, nested.
+        (
+            format!(
+                "Scene(\n  root: Blend(children: [\n    {POINT},\n    Union(children: []),\n  ]),\n)\n"
+            ),
+            "Union(children: [])",
+            "Union at Blend[1]: an operator needs at least one child",
+        ),
+        // A texture out of its range, below a transform; a comment and a string with brackets
+        // before it that a naive scan would count.
+        (
+            format!(
+                "// Blend(children: [\nScene(name: \"a ( [ b\", root: Union(children: [\n  {POINT},\n  Translate(offset: (1.0, 0.0, 0.0), child:\n    /* ( */ TextureF(texture: Stripes(count: 4.0, width: 2.0, a: (1.0, 0.0, 0.0), b: (0.0, 0.0, 1.0)),\n      child: {POINT})),\n]))\n"
+            ),
+            "TextureF(texture: Stripes",
+            "TextureF at Union[1]/Translate[0]: a stripe width",
+        ),
+        // An image that cannot be read.
+        (
+            format!(
+                "Scene(root: Blend(children: [\n\tTextureF(texture: Image(path: \"no-such-image.png\"), child: {POINT}),\n]))\n"
+            ),
+            "TextureF(texture: Image",
+            "TextureF at Blend[0]: ",
+        ),
+        // The root itself.
+        (
+            "Scene(\n  name: \"empty\",\n  root:\n    Difference(children: []),\n)\n".to_string(),
+            "Difference(children",
+            "Difference at the root: an operator needs at least one child",
+        ),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (k, (text, marker, needle)) in cases.iter().enumerate() {
+        let file = dir.path().join(format!("s{k}.ron"));
+        std::fs::write(&file, text).unwrap();
+        let out = dir.path().join("o.vdb");
+        let r = watched(60, &["build", s(&file), "--res", "16", "-o", s(&out)]);
+        let (line, col) = match marker.strip_suffix('|') {
+            Some(m) => {
+                let (l, c) = position_of(text, m);
+                (l, c + m.chars().count())
+            }
+            None => position_of(text, marker),
+        };
+        r.assert_refused(&format!("{}:{line}:{col}: ", file.display()));
+        r.assert_refused(needle);
+        assert!(!out.exists());
+    }
 }
 
 // ---- 7 and 8: overlapping outputs, checks before the work ---------------------------------

@@ -304,9 +304,10 @@ fn exact_distances_match_the_shape_definitions() {
 
 /// The narrow band of a built-in shape at resolution `res`.
 fn band_of(name: &str, res: u32) -> LevelSet {
-    let model = Model::compile(&builtin(name).unwrap()).unwrap();
-    let opts = SampleOptions::for_resolution(&model, res, BAND).unwrap();
-    narrow_band(sample(&model, &opts).unwrap(), &Default::default())
+    let opts = whorl::BuildOptions::at_resolution(res).band(BAND);
+    whorl::build(&whorl::ModelSpec::builtin(name), &opts)
+        .unwrap()
+        .into_level_set()
 }
 
 #[test]

@@ -25,7 +25,7 @@ use whorl::models::murex::{
     self, BumpStage, MurexParams, body_from_sections, bump_section, canal_frame,
     generating_surface, jittered_bump_scale, part, varix_angle, whorl_section,
 };
-use whorl::sample::{SampleOptions, sample};
+use whorl::{BuildOptions, ModelSpec};
 
 fn field(m: &Model, p: DVec3) -> f64 {
     m.field(Vec3A::from(p.as_vec3())) as f64
@@ -63,7 +63,7 @@ fn placement_puts_a_unit_point_on_the_spiral_with_radius_d() {
     let p = MurexParams::default();
     let s = p.spiral();
     let theta = 1000.0;
-    let m = Model::compile(&s.place(Node::point([0.0; 3], 1.0), theta)).unwrap();
+    let m = Model::compile(&s.place(Node::point([0.0; 3], 1.0), theta).unwrap()).unwrap();
     let t = theta.to_radians();
     let c = DVec3::new(
         s.radius(theta) * t.cos(),
@@ -112,7 +112,7 @@ fn find_controlled(n: &Node) -> Option<&whorl::blobtree::Controlled> {
 #[test]
 fn the_tree_has_21_sections_and_21_varices() {
     let p = MurexParams::default();
-    let tree = murex::murex(&p, 1);
+    let tree = murex::murex(&p, 1).unwrap();
     let c = find_controlled(&tree).expect("a controlled blend");
     assert_eq!(c.children().len(), 21, "21 whorl sections");
     assert_eq!(c.groups().len(), 20);
@@ -152,9 +152,9 @@ fn controlled_blending_unions_non_neighbouring_whorls() {
     let g = Node::point([0.0; 3], 1.0);
     let sections: Vec<Node> = (0..4)
         .flat_map(|w| (1..=3).map(move |v| (w, v)))
-        .map(|(w, v)| whorl_section(&p, &g, w, v))
+        .map(|(w, v)| whorl_section(&p, &g, w, v).unwrap())
         .collect();
-    let controlled = Model::compile(&body_from_sections(sections.clone())).unwrap();
+    let controlled = Model::compile(&body_from_sections(sections.clone()).unwrap()).unwrap();
     let all = Model::compile(&Node::blend(sections)).unwrap();
     // By hand: section k's points at the spiral points θ = 116k + 23.2i (i = 1..5), radius D(θ).
     let centres: Vec<Vec<(DVec3, f64)>> = (0..12)
@@ -221,27 +221,27 @@ fn controlled_blending_unions_non_neighbouring_whorls() {
 #[test]
 fn bump_jitter_is_seeded() {
     let p = MurexParams::default();
-    let a = bump_section(&p, 7, 5, 2).unwrap();
+    let a = bump_section(&p, 7, 5, 2).unwrap().unwrap();
     assert_eq!(
         a,
-        bump_section(&p, 7, 5, 2).unwrap(),
+        bump_section(&p, 7, 5, 2).unwrap().unwrap(),
         "same seed, same tree"
     );
     assert_ne!(
         a,
-        bump_section(&p, 8, 5, 2).unwrap(),
+        bump_section(&p, 8, 5, 2).unwrap().unwrap(),
         "another seed, other sizes"
     );
-    let whole1 = murex::murex(&p, 3);
-    assert_eq!(whole1, murex::murex(&p, 3));
-    assert_ne!(whole1, murex::murex(&p, 4));
+    let whole1 = murex::murex(&p, 3).unwrap();
+    assert_eq!(whole1, murex::murex(&p, 3).unwrap());
+    assert_ne!(whole1, murex::murex(&p, 4).unwrap());
     // Eq 10.16: normal(s, s/10) per axis (α = 0: no polar relief).
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(11);
     let n = 4000;
     let mut sum = [0.0; 3];
     let mut sq = [0.0; 3];
     for _ in 0..n {
-        let s = jittered_bump_scale(&p, &mut rng, 0.0);
+        let s = jittered_bump_scale(&p, &mut rng, 0.0).unwrap();
         for a in 0..3 {
             sum[a] += s[a];
             sq[a] += s[a] * s[a];
@@ -258,7 +258,11 @@ fn bump_jitter_is_seeded() {
         );
     }
     // The staged variants exist for figure 10.8.
-    assert!(murex::bump_section_staged(&p, 1, 6, 3, BumpStage::Plain).is_some());
+    assert!(
+        murex::bump_section_staged(&p, 1, 6, 3, BumpStage::Plain)
+            .unwrap()
+            .is_some()
+    );
 }
 
 #[test]
@@ -273,20 +277,20 @@ fn params_overrides_and_errors() {
     p.set("axial_counts", "[5, 6, 5]").unwrap();
     assert_eq!(p.axial_counts, vec![5, 6, 5]);
     let before = p.clone();
-    let e = p.set("spine_lenght", "3").unwrap_err();
+    let e = p.set("spine_lenght", "3").unwrap_err().to_string();
     assert!(
         e.contains("unknown murex parameter 'spine_lenght'") && e.contains("spine_sizes"),
         "{e}"
     );
-    let e = p.set("rho", "abc").unwrap_err();
+    let e = p.set("rho", "abc").unwrap_err().to_string();
     assert!(e.contains("bad value") && e.contains("rho"), "{e}");
-    let e = p.set("rho", "0.9").unwrap_err();
+    let e = p.set("rho", "0.9").unwrap_err().to_string();
     assert!(e.contains("rho must be > 1"), "{e}");
-    let e = p.set("w_count", "5").unwrap_err();
+    let e = p.set("w_count", "5").unwrap_err().to_string();
     assert!(e.contains("one list per whorl"), "{e}");
-    let e = p.set("spine_sizes", "[[1.0]]").unwrap_err();
+    let e = p.set("spine_sizes", "[[1.0]]").unwrap_err().to_string();
     assert!(e.contains("one list per whorl"), "{e}");
-    let e = p.set_assignment("canal_length").unwrap_err();
+    let e = p.set_assignment("canal_length").unwrap_err().to_string();
     assert!(e.contains("key=value"), "{e}");
     assert_eq!(p, before, "a refused value changes nothing");
 
@@ -297,7 +301,7 @@ fn params_overrides_and_errors() {
     assert_eq!(q.canal_length, 3.5);
     assert_eq!(q.rho, 1.3);
     std::fs::write(&path, "(canal_length: 3.5, nonsense: 1)").unwrap();
-    let e = MurexParams::from_ron_file(&path).unwrap_err();
+    let e = MurexParams::from_ron_file(&path).unwrap_err().to_string();
     assert!(e.contains("m.ron") && e.contains("nonsense"), "{e}");
     std::fs::write(&path, MurexParams::default().to_ron_string()).unwrap();
     assert_eq!(
@@ -327,7 +331,7 @@ fn params_overrides_and_errors() {
 #[test]
 fn canal_frame_follows_the_compiled_canal() {
     let p = MurexParams::default();
-    let m = Model::compile(&murex::canal_line(&p, 1.0, 1.0)).unwrap();
+    let m = Model::compile(&murex::canal_line(&p, 1.0, 1.0).unwrap()).unwrap();
     for k in 0..=10 {
         let s = p.canal_length * k as f64 / 10.0;
         let f = canal_frame(&p, s);
@@ -393,15 +397,18 @@ fn the_shell_samples_upright_with_an_open_aperture() {
     // primitives per evaluation, and the work follows the surface. (Res 96: the slender canal
     // is then a few voxels wide; at res 48 it is about one, and a feature thinner than the
     // band costs more evaluations per active voxel.)
-    let opts = SampleOptions::for_resolution(&m, 96, 3.0).unwrap();
-    let smp = sample(&m, &opts).unwrap();
-    let c = smp.counters.clone();
+    let built = whorl::build(
+        &ModelSpec::node("murex", tree),
+        &BuildOptions::at_resolution(96).band(3.0),
+    )
+    .unwrap();
+    let c = built.stats.counters.clone();
     let ppe = c.primitives_per_evaluation();
     assert!(
         ppe < 0.25 * m.primitive_count() as f64,
         "{ppe} primitives per evaluation"
     );
-    let ls = whorl::level_set::narrow_band(smp, &Default::default());
+    let ls = built.into_level_set();
     let active = ls.surface().active_voxel_count();
     assert!(active > 5000, "{active}");
     assert!(
@@ -457,7 +464,7 @@ fn figure_set_ups_compile() {
 #[test]
 fn generating_surface_is_a_point_plus_the_canal() {
     let p = MurexParams::default();
-    let g = generating_surface(&p);
+    let g = generating_surface(&p).unwrap();
     let Node::Blend { children } = &g else {
         panic!("eq 10.9 is a blend")
     };
@@ -501,7 +508,7 @@ fn part_ids_tell_the_parts_apart() {
     // Every primitive carries the documented id of its part: the axial spines (one segment
     // per spine of each row) are canal spines, the canal lines of B_g are canal.
     let p = MurexParams::default();
-    let tree = murex::murex(&p, 1);
+    let tree = murex::murex(&p, 1).unwrap();
     let axial: usize = p.axial_counts.iter().sum();
     assert_eq!(
         count_prims(&tree, &|s, id| matches!(s, Skeleton::Segment { .. })
@@ -527,9 +534,10 @@ fn part_ids_tell_the_parts_apart() {
     );
     // And each part shows on the sampled surface: the part grid holds every id at voxels
     // within half a voxel of the zero level.
-    let m = Model::compile(&tree).unwrap();
-    let opts = SampleOptions::for_resolution(&m, 96, 3.0).unwrap();
-    let ls = whorl::level_set::narrow_band(sample(&m, &opts).unwrap(), &Default::default());
+    let opts = BuildOptions::at_resolution(96).band(3.0);
+    let ls = whorl::build(&ModelSpec::node("murex", tree), &opts)
+        .unwrap()
+        .into_level_set();
     let h = ls.voxel_size() as f32;
     let mut acc = ls.part().accessor();
     let mut seen = std::collections::BTreeMap::<i32, usize>::new();

@@ -17,13 +17,13 @@ use std::collections::VecDeque;
 use std::sync::OnceLock;
 
 use glam::{DQuat, DVec3, IVec3};
-use whorl::blobtree::{Model, Node};
+use whorl::blobtree::Node;
+use whorl::level_set::LevelSet;
 use whorl::level_set::thickness::{ThicknessOptions, thickness};
-use whorl::level_set::{LevelSet, narrow_band};
 use whorl::models::murex::{
     self, MurexParams, axial_spine_rows, body, body_with_aperture, cavity_nodes, end_angle, part,
 };
-use whorl::sample::{SampleOptions, sample};
+use whorl::{BuildOptions, ModelSpec};
 
 /// The wall of the tests (model units) and the resolution: about 4 voxels across the wall.
 const WALL: f64 = 0.08;
@@ -42,9 +42,10 @@ fn params() -> MurexParams {
 fn hollow() -> &'static LevelSet {
     static LS: OnceLock<LevelSet> = OnceLock::new();
     LS.get_or_init(|| {
-        let m = Model::compile(&murex::murex(&params(), 1)).unwrap();
-        let opts = SampleOptions::for_resolution(&m, RES, 3.0).unwrap();
-        narrow_band(sample(&m, &opts).unwrap(), &Default::default())
+        let spec = ModelSpec::node("murex", murex::murex(&params(), 1).unwrap());
+        whorl::build(&spec, &BuildOptions::at_resolution(RES).band(3.0))
+            .unwrap()
+            .into_level_set()
     })
 }
 
@@ -71,18 +72,20 @@ fn unset_wall_is_the_solid_model() {
         MurexParams::default()
             .set_assignment("wall=-1")
             .unwrap_err()
+            .to_string()
             .contains("wall")
     );
     // Eq 10.23 assembled from the chapter's pieces, with no cavity.
     let q = MurexParams::default();
-    let shell = body_with_aperture(&q, body(&q, 1));
-    let rows = axial_spine_rows(&q, 1).unwrap();
+    let shell = body_with_aperture(&q, body(&q, 1).unwrap()).unwrap();
+    let rows = axial_spine_rows(&q, 1).unwrap().unwrap();
     let textures = whorl::blobtree::shell_textures();
     let by_hand = murex::upright(
         Node::blend(vec![shell, rows.texture_f(textures.canal_spines)]),
         end_angle(&q),
-    );
-    assert!(murex::murex(&p, 1) == by_hand);
+    )
+    .unwrap();
+    assert!(murex::murex(&p, 1).unwrap() == by_hand);
 }
 
 /// The sign of φ over the active box grown by 2 voxels: (outside?, dims, lower corner).
@@ -284,7 +287,7 @@ fn the_wall_median_is_the_wall_away_from_the_varices() {
 #[test]
 fn a_section_through_the_axis_opens_the_cavity() {
     use whorl::render::RenderGrids;
-    use whorl::render::section::{Plane, section};
+    use whorl::render::{Plane, section};
     let p = params();
     let ls = hollow();
     let h = ls.voxel_size();

@@ -10,7 +10,7 @@ use whorl::blobtree::Node;
 use whorl::level_set::LevelSet;
 use whorl::pipeline::{BuildOptions, ModelSpec, build};
 use whorl::render::{
-    Image, MISS_PART, RenderGrids, RenderOptions, render, render_grids, shade::background,
+    Image, MISS_PART, RenderGrids, RenderOptions, background, render, render_grids,
 };
 
 fn level_set_of(root: &Node, res: u32) -> LevelSet {

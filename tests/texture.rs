@@ -20,19 +20,21 @@ use std::f64::consts::{PI, TAU};
 use std::path::Path;
 
 use glam::{DVec3, IVec3, Vec3A};
-use whorl::blobtree::scene::Scene;
+use whorl::blobtree::Scene;
 use whorl::blobtree::{Aabb, Model, Node, Skeleton, Support, Texture, Vector, shell_textures};
-use whorl::level_set::{LevelSet, narrow_band};
-use whorl::sample::{SampleOptions, sample};
+use whorl::level_set::LevelSet;
+use whorl::{BuildOptions, ModelSpec};
 
 const RED: [f64; 3] = [1.0, 0.0, 0.0];
 const BLUE: [f64; 3] = [0.0, 0.0, 1.0];
 const A: [f64; 3] = [0.9, 0.8, 0.1];
 const B: [f64; 3] = [0.1, 0.2, 0.7];
 
-fn level_set(model: &Model, res: u32) -> LevelSet {
-    let opts = SampleOptions::for_resolution(model, res, 3.0).unwrap();
-    narrow_band(sample(model, &opts).unwrap(), &Default::default())
+fn level_set(tree: &Node, res: u32) -> LevelSet {
+    let spec = ModelSpec::node("test", tree.clone());
+    whorl::build(&spec, &BuildOptions::at_resolution(res).band(3.0))
+        .unwrap()
+        .into_level_set()
 }
 
 fn v3(p: DVec3) -> Vec3A {
@@ -111,7 +113,7 @@ fn a_textured_blend_changes_colour_continuously() {
         false,
     );
     let model = Model::compile(&tree).unwrap();
-    let ls = level_set(&model, 96);
+    let ls = level_set(&tree, 96);
     let h = ls.voxel_size();
     // |∇f_i| ≤ L = max|g'|/R; within 1.5 h of the surface f₁ + f₂ ≥ 0.5 − 2L·1.5h.
     let l = wyvill_max_slope() / influence_radius(r);
@@ -147,12 +149,11 @@ fn a_textured_blend_changes_colour_continuously() {
 
     // The same pair as a union jumps across the seam by the whole difference: the step
     // measure does see a discontinuity.
-    let union = Model::compile(&pair(
+    let union = pair(
         Node::point([-0.45, 0.0, 0.0], r),
         Node::point([0.45, 0.0, 0.0], r),
         true,
-    ))
-    .unwrap();
+    );
     let (ustep, _) = largest_surface_step(&level_set(&union, 96));
     assert!(
         ustep as f64 > 0.9 && ustep as f64 > 3.0 * bound,
@@ -180,7 +181,7 @@ fn a_union_takes_the_dominant_childs_colour() {
         }
     }
     // On the level set: surface voxels farther than 4 voxels from the seam plane region.
-    let ls = level_set(&model, 96);
+    let ls = level_set(&tree, 96);
     let h = ls.voxel_size();
     let mut acc = ls.color().accessor();
     let (mut nr, mut nb) = (0, 0);
@@ -258,7 +259,7 @@ fn twist_forward(p: DVec3, k: f64) -> DVec3 {
 #[allow(clippy::too_many_arguments)]
 fn check_cells(
     name: &str,
-    model: &Model,
+    tree: &Node,
     local: impl Fn(f64, f64) -> DVec3,
     warp: impl Fn(DVec3) -> DVec3,
     length: f64,
@@ -266,7 +267,8 @@ fn check_cells(
     nu: f64,
     nv: f64,
 ) {
-    let ls = level_set(model, 128);
+    let model = Model::compile(tree).unwrap();
+    let ls = level_set(tree, 128);
     let h = ls.voxel_size();
     let mut acc = ls.color().accessor();
     let (mut points, mut voxels) = (0, 0);
@@ -335,10 +337,9 @@ fn colours_follow_the_bend() {
         ),
     ];
     for (name, tree) in cases {
-        let model = Model::compile(&tree).unwrap();
         check_cells(
             name,
-            &model,
+            &tree,
             local,
             |p| bend_forward(p, k, len),
             len,
@@ -372,8 +373,7 @@ fn colours_follow_the_twist() {
             seg().texture_g(checker(nu, nv), support).twist(rate),
         ),
     ] {
-        let model = Model::compile(&tree).unwrap();
-        check_cells(name, &model, local, |p| twist_forward(p, k), 2.0, r, nu, nv);
+        check_cells(name, &tree, local, |p| twist_forward(p, k), 2.0, r, nu, nv);
     }
 }
 
@@ -617,7 +617,7 @@ fn scenes_reference_images_by_relative_path() {
             }
         }
         // The loaded scene renders through the sampler with those colours.
-        let ls = level_set(&model, 48);
+        let ls = level_set(&scene.root, 48);
         assert!(ls.color().active_voxels().count() > 0);
     }
     // A missing image, and a file that is not an image.
@@ -692,13 +692,12 @@ fn the_shipped_texture_scenes_load() {
 fn textured_colours_are_the_same_at_one_and_two_threads() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("volumes/textured-whorl.ron");
     let scene = Scene::load(&path).unwrap();
-    let model = Model::compile(&scene.root).unwrap();
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| level_set(&model, 96))
+            .install(|| level_set(&scene.root, 96))
     };
     let (a, b) = (run(1), run(2));
     let ca: Vec<_> = a.color().active_voxels().collect();

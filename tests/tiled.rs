@@ -7,9 +7,10 @@ use std::process::Command;
 
 use whorl::blobtree::Model;
 use whorl::grid::TileLevel;
-use whorl::io::vdb::{TiledWriter, WriteOptions, write_level_set};
-use whorl::level_set::{NarrowBandOptions, narrow_band};
-use whorl::sample::{SampleOptions, plan, sample};
+use whorl::io::vdb::{TiledWriter, VdbOptions, WriteOptions, write_level_set};
+use whorl::level_set::NarrowBandOptions;
+use whorl::sample::{SampleOptions, plan};
+use whorl::{BuildOptions, ModelSpec};
 
 fn whorl(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_whorl"))
@@ -28,23 +29,31 @@ fn ok(out: &std::process::Output) {
 
 /// The untiled and tiled (each `k`) files of `model` at `res`, through the library.
 fn library_files(dir: &Path, name: &str, res: u32, ks: &[usize], fog: bool, half: bool) {
+    let wopts = VdbOptions {
+        fog,
+        write: WriteOptions {
+            half,
+            ..Default::default()
+        },
+    };
+    let built = whorl::build(
+        &ModelSpec::builtin(name),
+        &BuildOptions::at_resolution(res).band(3.0),
+    )
+    .unwrap();
+    let counters = built.stats.counters.clone();
+    let ls = built.into_level_set();
+    let untiled = dir.join(format!("{name}-untiled.vdb"));
+    write_level_set(&untiled, &ls, &wopts).unwrap();
+    // The tiled builder itself, on the sampler's plan.
     let m = Model::compile(&whorl::models::builtin(name).unwrap()).unwrap();
     let o = SampleOptions::for_resolution(&m, res, 3.0).unwrap();
     let nb = NarrowBandOptions::default();
-    let wopts = WriteOptions {
-        half,
-        ..Default::default()
-    };
-    let s = sample(&m, &o).unwrap();
-    let counters = s.counters.clone();
-    let ls = narrow_band(s, &nb);
-    let untiled = dir.join(format!("{name}-untiled.vdb"));
-    write_level_set(&untiled, &ls, fog, &wopts).unwrap();
     let p = plan(&m, &o).unwrap();
     assert!(p.cells().len() > 1, "{name}: several 128³ cells");
     for &k in ks {
         let path = dir.join(format!("{name}-k{k}.vdb"));
-        let w = TiledWriter::new(&path, fog, &wopts).unwrap();
+        let w = TiledWriter::new(&path, &wopts).unwrap();
         let st = whorl::tiled::build_tiled(&m, &p, &nb, k, w, &mut |_, _| {}).unwrap();
         assert_eq!(st.counters, counters, "{name} k={k}: counters add up");
         assert_eq!(st.active_voxels, ls.surface().active_voxel_count());
@@ -74,9 +83,10 @@ fn tiled_files_are_byte_identical_to_untiled() {
 /// added to the file apart from the tiles).
 #[test]
 fn coarse_inside_tiles_are_placed_as_untiled() {
-    let m = Model::compile(&whorl::models::builtin("sphere").unwrap()).unwrap();
-    let o = SampleOptions::for_resolution(&m, 480, 3.0).unwrap();
-    let ls = narrow_band(sample(&m, &o).unwrap(), &NarrowBandOptions::default());
+    let opts = BuildOptions::at_resolution(480).band(3.0);
+    let ls = whorl::build(&ModelSpec::builtin("sphere"), &opts)
+        .unwrap()
+        .into_level_set();
     assert!(
         ls.surface().tiles(TileLevel::Tile128).count() > 0,
         "the test needs a 128³ inside tile"

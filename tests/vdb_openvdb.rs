@@ -251,7 +251,11 @@ fn check_whorl_file(model: &str, res: u32, compression: Compression, half: bool,
         half,
         ..Default::default()
     };
-    vdb::write_level_set(&path, &ls, true, &opts).unwrap();
+    let opts = vdb::VdbOptions {
+        fog: true,
+        write: opts,
+    };
+    vdb::write_level_set(&path, &ls, &opts).unwrap();
     let what = format!("{model} res {res} {compression:?} half {half}");
     let h = ls.voxel_size();
     let bg = ls.background();

@@ -20,6 +20,14 @@ use whorl::io::vdb::{
     WriteOptions,
 };
 
+/// The level-set grids with the fog volume.
+fn fog() -> whorl::io::vdb::VdbOptions {
+    whorl::io::vdb::VdbOptions {
+        fog: true,
+        ..Default::default()
+    }
+}
+
 // ----- a per-thread counting allocator -------------------------------------------------------
 
 struct Counting;
@@ -291,7 +299,7 @@ fn synthetic_grids() -> Vec<VdbGrid> {
 fn level_set_grids_round_trip_exactly() {
     for (model, res) in [("sphere", 32), ("torus", 40)] {
         let ls = level_set(model, res);
-        let grids = vdb::level_set_grids(&ls, true);
+        let grids = vdb::level_set_grids(&ls, &fog());
         assert_eq!(
             grids.iter().map(|g| g.name.as_str()).collect::<Vec<_>>(),
             ["surface", "color", "part", "density"]
@@ -334,7 +342,7 @@ fn synthetic_grids_round_trip_exactly() {
 fn level_set_conventions_are_written_faithfully() {
     let ls = level_set("sphere", 32);
     let file = vdb::read_bytes(&bytes_of(
-        &vdb::level_set_grids(&ls, true),
+        &vdb::level_set_grids(&ls, &fog()),
         &WriteOptions::default(),
     ))
     .unwrap();
@@ -475,7 +483,7 @@ fn corrupted_inputs_give_errors_not_panics() {
     // internal-32³ node costs 32768 slots to decode), all four kinds of grid.
     let ls = level_set("sphere", 12);
     let by = IVec3::splat(64);
-    let grids: Vec<VdbGrid> = vdb::level_set_grids(&ls, true)
+    let grids: Vec<VdbGrid> = vdb::level_set_grids(&ls, &fog())
         .into_iter()
         .map(|mut g| {
             g.data = match &g.data {
@@ -671,7 +679,7 @@ fn a_level_set_keeps_its_transform_through_a_file_and_into_its_mesh() {
     let placed = ls.clone().with_transform(t).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("placed.vdb");
-    whorl::write_level_set(&path, &placed, false, &WriteOptions::default()).unwrap();
+    whorl::write_level_set(&path, &placed, &Default::default()).unwrap();
     let file = whorl::read_level_set(&path, &whorl::Select::default()).unwrap();
     assert_eq!(file.level_set.transform(), t);
     assert_eq!(file.transform, t);

@@ -15,6 +15,14 @@ use vdb_util::level_set;
 use whorl::grid::{Grid, TileLevel};
 use whorl::io::vdb::{self, Compression, WriteOptions};
 
+/// The level-set grids with the fog volume.
+fn fog() -> whorl::io::vdb::VdbOptions {
+    whorl::io::vdb::VdbOptions {
+        fog: true,
+        ..Default::default()
+    }
+}
+
 /// Active voxels (tiles expanded) and the leaf voxels with their values, as vdb-rs reads
 /// grid `name`.
 fn read_with_vdb_rs(bytes: &[u8], name: &str) -> (u64, HashMap<[i32; 3], u32>) {
@@ -59,7 +67,7 @@ fn vdb_rs_reads_whorl_float_grids() {
     for (model, res) in [("sphere", 32), ("sphere", 64), ("torus", 48)] {
         let ls = level_set(model, res);
         let density = vdb::density_from_level_set(ls.surface());
-        let grids = vdb::level_set_grids(&ls, true);
+        let grids = vdb::level_set_grids(&ls, &fog());
         let refs: Vec<_> = grids.iter().map(|g| g.as_ref()).collect();
         for compression in Compression::ALL {
             let opts = WriteOptions {

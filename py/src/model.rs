@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use rayon::prelude::*;
 
-use whorl::blobtree::scene::Scene;
+use whorl::blobtree::Scene;
 use whorl::blobtree::{Batch, Evaluator, Model, Node, Want};
 use whorl::pipeline::{ModelParams, ModelSpec, Resolved};
 

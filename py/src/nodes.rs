@@ -6,7 +6,7 @@
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use whorl::blobtree::scene::Scene;
+use whorl::blobtree::Scene;
 use whorl::blobtree::{
     Color, Falloff, Finite, Invalid, MAX_CHILDREN, Node, Positive, Skeleton, Support, Texture,
 };

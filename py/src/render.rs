@@ -44,7 +44,7 @@ pub fn preview_png(grids: &RenderGrids<'_>) -> Result<Vec<u8>, String> {
     };
     let img = whorl::render::render_grids(grids, &opts).map_err(|e| e.to_string())?;
     let mut png = Vec::new();
-    whorl::render::image::encode_srgb8_png(&mut png, img.width, img.height, &img.to_srgb8())
+    whorl::render::encode_srgb8_png(&mut png, img.width, img.height, &img.to_srgb8())
         .map_err(|e| e.to_string())?;
     Ok(png)
 }

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use whorl::pipeline::tiles::{
+use whorl::pipeline::{
     PLAN_FORMAT, PlanModel, PlanOptions, TilePlan, TilesError, assemble, build_part, hash_bytes,
     part_paths,
 };
@@ -96,7 +96,7 @@ impl PyTilePlan {
             ..PlanOptions::default()
         };
         let plan = py
-            .detach(|| whorl::pipeline::tiles::plan(&pm, &opts))
+            .detach(|| whorl::pipeline::plan(&pm, &opts))
             .map_err(|e| tiles_error(&e))?;
         Ok(PyTilePlan { plan })
     }

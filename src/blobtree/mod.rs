@@ -1,7 +1,7 @@
 //! The BlobTree model: skeletal primitives, operators, warps and attributes; its compiled
 //! flat form; point, batch and interval evaluation.
 //!
-//! Build a tree of [`Node`]s (in Rust or from a RON scene, [`scene`]), compile it to a
+//! Build a tree of [`Node`]s (in Rust or from a RON scene, `scene`), compile it to a
 //! [`Model`], then evaluate its [`Program`] with an [`Evaluator`] or bound it over boxes with
 //! [`Model::bounds`]. The sampler prunes programs per cell with [`Program::prune`].
 //!
@@ -18,14 +18,14 @@
 mod bounds;
 pub use bounds::Bound;
 mod eval;
-pub mod falloff;
+pub(crate) mod falloff;
 mod interval;
 mod model;
 mod node;
 mod program;
-pub mod scene;
+pub(crate) mod scene;
 mod skeleton;
-pub mod texture;
+mod texture;
 mod warp;
 
 pub use eval::{Batch, Evaluator, Sample, Want};
@@ -37,6 +37,9 @@ pub use node::{
     NonNegative, Positive, Radius, ScaleFactors, Skeleton, Vector,
 };
 pub use program::{Instr, Op, Program, SpaceRef};
+pub use scene::{Scene, SceneError};
 pub use skeleton::Shape;
-pub use texture::{ShellTextures, Support, TexRef, Texture, Uv, shell_textures};
+pub use texture::{
+    ImageData, ShellTextures, Support, TexRef, Texture, TextureError, Uv, shell_textures,
+};
 pub use warp::Warp;

@@ -84,7 +84,9 @@ pub struct Space {
     pub global_jacobian: f32,
 }
 
-/// A compiled BlobTree: immutable, shareable between threads.
+/// A compiled BlobTree: immutable, shareable between threads. (It remembers the results of
+/// searches that depend only on it, such as the surface box at a tolerance, so that
+/// repeating one costs nothing; the results are the same either way.)
 #[derive(Clone, Debug)]
 pub struct Model {
     pub(crate) prims: Vec<Prim>,
@@ -96,6 +98,42 @@ pub struct Model {
     pub(crate) mapped: Vec<Mapped>,
     /// The gradient-interpolated texture nodes.
     pub(crate) gradient: Vec<GradientTexture>,
+    /// Surface boxes already searched, by tolerance.
+    boxes: BoxMemo,
+}
+
+/// Results of a search on a model, each with the range of tolerances that make the same
+/// search (a handful per build: a short list). Searches are computed outside the lock: two
+/// threads asking at once both compute and get the same box.
+#[derive(Default)]
+struct BoxMemo(std::sync::Mutex<Vec<MemoBox>>);
+
+/// One remembered search: every tolerance in `[below, above)` gives `found`.
+#[derive(Clone, Copy)]
+struct MemoBox {
+    below: f32,
+    above: f32,
+    found: Option<Aabb>,
+}
+
+impl BoxMemo {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<MemoBox>> {
+        // A panic while holding the lock cannot leave the list half-written (push is the
+        // only write): the poisoned list is as good as the sound one.
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl Clone for BoxMemo {
+    fn clone(&self) -> BoxMemo {
+        BoxMemo(std::sync::Mutex::new(self.lock().clone()))
+    }
+}
+
+impl std::fmt::Debug for BoxMemo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "BoxMemo({} boxes)", self.lock().len())
+    }
 }
 
 /// A compiled gradient-interpolated texture node.
@@ -179,6 +217,7 @@ impl Model {
             node_count: n,
             mapped: b.mapped,
             gradient: b.gradient,
+            boxes: BoxMemo::default(),
         };
         let mut program = Program {
             instrs: b.instrs,
@@ -189,6 +228,38 @@ impl Model {
         program.finish(&model);
         model.program = program;
         Ok(model)
+    }
+
+    /// The box `search(tol)` gives, remembered: `search` returns it with the range
+    /// `[below, above)` (holding `tol`) of the tolerances for which it does exactly the same
+    /// work, and depends on this model and the tolerance alone; a later call with a
+    /// tolerance in a remembered range returns that box without searching.
+    pub(crate) fn memo_box(
+        &self,
+        tol: f32,
+        search: impl FnOnce() -> (Option<Aabb>, f32, f32),
+    ) -> Option<Aabb> {
+        let hit = |m: &MemoBox| m.below <= tol && tol < m.above;
+        if let Some(m) = self.boxes.lock().iter().find(|m| hit(m)) {
+            return m.found;
+        }
+        let (found, below, above) = search();
+        debug_assert!(below <= tol && tol < above, "{below} <= {tol} < {above}");
+        let mut list = self.boxes.lock();
+        if !list.iter().any(hit) {
+            list.push(MemoBox {
+                below,
+                above,
+                found,
+            });
+        }
+        found
+    }
+
+    /// How many searches [`Model::memo_box`] has remembered.
+    #[cfg(test)]
+    pub(crate) fn boxes_searched(&self) -> usize {
+        self.boxes.lock().len()
     }
 
     /// The full program (the whole tree).

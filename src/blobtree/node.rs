@@ -522,9 +522,9 @@ pub enum Node {
         /// The child.
         child: Box<Node>,
     },
-    /// Field-interpolated texture f_textF(t)(B) (see [`super::texture`]): every primitive of
-    /// the child takes its colour from `texture` at its own skeleton coordinates (u, v); the
-    /// colours blend by the field contributions. Field and gradient are unchanged.
+    /// Field-interpolated texture f_textF(t)(B) (see [`Texture`](super::Texture)): every
+    /// primitive of the child takes its colour from `texture` at its own skeleton coordinates
+    /// (u, v); the colours blend by the field contributions. Field and gradient are unchanged.
     TextureF {
         /// The texture.
         texture: Texture,
@@ -537,7 +537,7 @@ pub enum Node {
         /// The child.
         child: Box<Node>,
     },
-    /// Gradient-interpolated texture f_textG(t)(B) (see [`super::texture`]): (u, v) from
+    /// Gradient-interpolated texture f_textG(t)(B) (see [`Texture`](super::Texture)): (u, v) from
     /// following the child's gradient to its support surface, parameterised by `support` in
     /// this node's frame. Field and gradient are unchanged.
     TextureG {
@@ -987,7 +987,13 @@ impl Node {
     /// Checks the rules the types cannot hold: operators have children (at most
     /// [`MAX_CHILDREN`]). Returns the first violation with the path to the node.
     pub fn check_structure(&self) -> Result<(), Invalid> {
-        fn walk(n: &Node, path: &mut Vec<String>) -> Result<(), Invalid> {
+        self.find_structure_error().map_or(Ok(()), |(_, e)| Err(e))
+    }
+
+    /// The first violation of [`Node::check_structure`]'s rules (depth first, children in
+    /// order) with the child indices from this node down to the offending one.
+    pub fn find_structure_error(&self) -> Option<(Vec<usize>, Invalid)> {
+        fn walk(n: &Node, path: &mut Vec<String>, at: &mut Vec<usize>) -> Result<(), Invalid> {
             let kind = n.kind_name();
             let kids = n.children();
             if !matches!(n, Node::Primitive { .. }) && kids.is_empty() {
@@ -1027,12 +1033,15 @@ impl Node {
             }
             for (i, c) in kids.iter().enumerate() {
                 path.push(format!("{kind}[{i}]"));
-                walk(c, path)?;
+                at.push(i);
+                walk(c, path, at)?;
+                at.pop();
                 path.pop();
             }
             Ok(())
         }
-        walk(self, &mut Vec::new())
+        let mut at = Vec::new();
+        walk(self, &mut Vec::new(), &mut at).err().map(|e| (at, e))
     }
 
     /// The variant's name, as written in scene files.

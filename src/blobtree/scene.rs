@@ -16,8 +16,11 @@
 //! and the image.
 //!
 //! Loading validates every rule (finite numbers, radii > 0, blend groups in range, invertible
-//! matrices, operators with children, at most [`MAX_SCENE_NODES`] nodes, nesting at most
-//! [`MAX_DEPTH`] deep) and reports the first violation with the file, line and column.
+//! matrices, operators with children, texture ranges, readable images, at most
+//! [`MAX_SCENE_NODES`] nodes, nesting at most [`MAX_DEPTH`] deep) and reports the first
+//! violation with the file, line and column: RON gives the place of what it refuses while
+//! parsing; a rule checked on the finished tree names the node's path and the line and column
+//! of its variant name, found by a light scan of the text ([`locate`]).
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -25,6 +28,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::node::Node;
+
+mod locate;
 
 /// The largest number of nodes a scene file may hold.
 pub const MAX_SCENE_NODES: usize = 4_000_000;
@@ -91,9 +96,15 @@ impl Scene {
             col,
             message,
         };
-        let mut scene: Scene = options()
-            .from_str(text)
-            .map_err(|e| err(e.position.line, e.position.col, e.code.to_string()))?;
+        // RON's place of a refused value; the node that holds it named in front.
+        let mut scene: Scene = options().from_str(text).map_err(|e| {
+            let (line, col) = (e.position.line, e.position.col);
+            let message = match locate::node_around(text, line, col) {
+                Some((kind, steps)) => format!("{kind} at {}: {}", steps_text(&steps), e.code),
+                None => e.code.to_string(),
+            };
+            err(line, col, message)
+        })?;
         let n = scene.root.count();
         if n > MAX_SCENE_NODES {
             return Err(err(
@@ -102,13 +113,24 @@ impl Scene {
                 format!("{n} nodes, more than the limit of {MAX_SCENE_NODES}"),
             ));
         }
+        // A rule broken at a node: its path in words and its place in the text.
+        let at_node = |at: &[usize], message: String| {
+            let (line, col) = locate::node_position(text, at).unwrap_or((0, 0));
+            err(line, col, message)
+        };
         // Image textures: paths are relative to the scene file.
         let base = path.parent().unwrap_or(Path::new(""));
-        scene
-            .root
-            .load_images(base)
-            .map_err(|e| err(0, 0, e.to_string()))?;
-        scene.root.check_structure().map_err(|e| err(0, 0, e.0))?;
+        if let Err(e) = scene.root.load_images(base) {
+            let at = failing_image(&scene.root, base).unwrap_or_default();
+            let kind = node_at(&scene.root, &at).map_or("TextureF", Node::kind_name);
+            return Err(at_node(
+                &at,
+                format!("{kind} at {}: {e}", path_text(&scene.root, &at)),
+            ));
+        }
+        if let Some((at, e)) = scene.root.find_structure_error() {
+            return Err(at_node(&at, e.0));
+        }
         Ok(scene)
     }
 
@@ -143,6 +165,61 @@ impl Scene {
     }
 }
 
+/// (parent kind, child index) steps in the words of the structure errors (see
+/// [`path_text`]).
+fn steps_text(steps: &[(String, usize)]) -> String {
+    if steps.is_empty() {
+        return "the root".to_string();
+    }
+    let words: Vec<String> = steps.iter().map(|(k, i)| format!("{k}[{i}]")).collect();
+    words.join("/")
+}
+
+/// The node reached from `root` by the child indices `at`.
+fn node_at<'a>(root: &'a Node, at: &[usize]) -> Option<&'a Node> {
+    at.iter().try_fold(root, |n, &i| n.children().get(i))
+}
+
+/// The path of child indices `at` in the words of the structure errors: `the root`, or
+/// `Blend[1]/Translate[0]` (each step the parent's kind and the child's index).
+fn path_text(root: &Node, at: &[usize]) -> String {
+    if at.is_empty() {
+        return "the root".to_string();
+    }
+    let mut n = root;
+    let mut steps = Vec::with_capacity(at.len());
+    for &i in at {
+        steps.push(format!("{}[{i}]", n.kind_name()));
+        match n.children().get(i) {
+            Some(c) => n = c,
+            None => break,
+        }
+    }
+    steps.join("/")
+}
+
+/// The first texture node (depth first, as [`Node::load_images`] goes) whose images cannot be
+/// read: its child indices from `root`. Only called after a load failed, to place the error.
+fn failing_image(root: &Node, base: &Path) -> Option<Vec<usize>> {
+    fn walk(n: &Node, base: &Path, at: &mut Vec<usize>) -> bool {
+        if let Node::TextureF { texture, .. } | Node::TextureG { texture, .. } = n
+            && texture.clone().load_images(base).is_err()
+        {
+            return true;
+        }
+        for (i, c) in n.children().iter().enumerate() {
+            at.push(i);
+            if walk(c, base, at) {
+                return true;
+            }
+            at.pop();
+        }
+        false
+    }
+    let mut at = Vec::new();
+    walk(root, base, &mut at).then_some(at)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -153,47 +230,7 @@ mod tests {
 
     #[test]
     fn every_node_kind_round_trips() {
-        let root = Node::difference(vec![
-            Node::union(vec![
-                Node::controlled(
-                    vec![vec![0, 1], vec![1, 2]],
-                    vec![
-                        Node::point([0.0, 0.1, 0.2], 0.3)
-                            .with_color([1.0, 0.0, 0.0])
-                            .with_part(3),
-                        Node::segment([0.0; 3], [1.0, 0.0, 0.0], 0.2).with_strength(1.5),
-                        Node::tapered_segment([0.0; 3], [0.0, 1.0, 0.0], 0.3, 0.1)
-                            .with_falloff(crate::blobtree::Falloff::Soft),
-                    ],
-                ),
-                Node::super_blend(
-                    3.0,
-                    vec![
-                        Node::cone([0.0; 3], [0.0, 1.0, 0.0], 0.5, 0.1),
-                        Node::circle([0.0; 3], [0.0, 1.0, 0.0], 1.0, 0.25),
-                    ],
-                ),
-                Node::intersection(vec![Node::disc([0.0; 3], [1.0, 1.0, 0.0], 0.5, 0.1)]),
-            ]),
-            Node::blend(vec![
-                Node::point([0.0; 3], 0.2)
-                    .scale([1.0, 2.0, 3.0])
-                    .rotate(30.0, [0.0, 1.0, 0.0])
-                    .translate([0.1, 0.2, 0.3])
-                    .transform([
-                        [1.0, 0.1, 0.0, 0.5],
-                        [0.0, 1.0, 0.0, 0.0],
-                        [0.0, 0.0, 2.0, 0.0],
-                    ])
-                    .twist(45.0)
-                    .taper(0.5, 1.0)
-                    .bend(30.0, 4.0),
-            ]),
-        ]);
-        let scene = Scene {
-            name: "all".into(),
-            root,
-        };
+        let scene = parse(include_str!("../../volumes/every-node.ron")).unwrap();
         let text = scene.to_ron();
         let back = parse(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
         assert_eq!(back, scene);

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
-use whorl::pipeline::{TilePlan, assemble, tiles::part_paths};
+use whorl::pipeline::{TilePlan, assemble, part_paths};
 use whorl::sample::Counters;
 
 /// Options of `whorl assemble`.

@@ -8,8 +8,10 @@ use serde::Serialize;
 
 use whorl::io::vdb::WriteOptions;
 use whorl::ops::ContactReport;
-use whorl::pipeline::{self, BuildOptions, Resolution, StagePeak, VdbOptions, prepare};
-use whorl::sample::{Counters, DEFAULT_BAND};
+use whorl::pipeline::{self, BuildOptions, StagePeak, VdbOptions, prepare};
+use whorl::sample::Counters;
+
+use super::args::ModelArgs;
 
 /// Options of `whorl build`.
 #[derive(clap::Args, Debug)]
@@ -17,26 +19,9 @@ pub struct Args {
     /// A built-in model name (see `whorl models`) or a .ron scene (not with --plan).
     #[arg(required_unless_present = "plan")]
     pub model: Option<String>,
-    /// Voxels along the longest side of the model's surface bounding box.
-    #[arg(long, default_value_t = 256, conflicts_with = "voxel_size")]
-    pub res: u32,
-    /// The voxel size in world units (instead of --res).
-    #[arg(long)]
-    pub voxel_size: Option<f64>,
-    /// Half width of the narrow band, in voxels.
-    #[arg(long, default_value_t = DEFAULT_BAND)]
-    pub band: f64,
-    /// Seed of the model's random choices (models without any ignore it; `murex` draws its
-    /// bump jitter and axial spine bends from it).
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Override one model parameter, KEY=VALUE with a RON value (repeatable; applied after
-    /// --params). Only models with parameters (`murex`) take them.
-    #[arg(long = "param", value_name = "KEY=VALUE")]
-    pub params: Vec<String>,
-    /// A RON file of model parameters (any subset of the fields, e.g. `(w_count: 5)`).
-    #[arg(long = "params", value_name = "FILE.ron")]
-    pub param_file: Option<PathBuf>,
+    /// The model and how finely to sample it.
+    #[command(flatten)]
+    pub model_args: ModelArgs,
     /// Write a JSON report of counters and timings.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -225,11 +210,8 @@ pub fn run(a: Args) -> Result<()> {
 /// The library's options for `a`.
 fn options(a: &Args) -> BuildOptions {
     BuildOptions {
-        resolution: match a.voxel_size {
-            Some(h) => Resolution::VoxelSize(h),
-            None => Resolution::Voxels(a.res),
-        },
-        band: a.band,
+        resolution: a.model_args.resolution(),
+        band: a.model_args.band,
         sub_leaf: a.sub_leaf,
         max_memory: a.max_memory,
         tile_blocks: a.tile_blocks.map(|k| k as usize),
@@ -240,14 +222,14 @@ fn build(a: &Args) -> Result<()> {
     let model = a.model.as_deref().unwrap_or_default();
     super::check_outputs(|o| {
         o.maybe_input("the model", super::model_file(model))
-            .maybe_input("the parameter file", a.param_file.as_ref())
+            .maybe_input("the parameter file", a.model_args.param_file())
             .maybe_output("-o", a.output.as_ref(), &[])
             .maybe_output("--report", a.report.as_ref(), &[])
             .maybe_output("--preview", a.preview.as_ref(), &[])
             .maybe_output("--mesh", a.mesh.as_ref(), super::MESH_FORMATS);
     })?;
     let t0 = Instant::now();
-    let spec = super::model_spec(model, a.seed, a.param_file.as_deref(), &a.params)?;
+    let spec = a.model_args.spec(model)?;
     let prepared = prepare(&spec, &options(a)).map_err(|e| match e {
         pipeline::Error::Tiling(m) if a.tile_blocks.is_some() => {
             anyhow::anyhow!("--tile-blocks: {m}")
@@ -273,16 +255,21 @@ fn build(a: &Args) -> Result<()> {
         },
     };
     let mut outputs: Vec<String> = Vec::new();
+    let stages = super::progress::StageBars::new(&name);
     let (mut stats, built) = match &a.output {
         Some(path) => {
             let mut progress = TileProgress::new(&name);
-            let (stats, built) =
-                prepared.write_vdb(path, &vdb_opts, &mut |d, t| progress.tile(d, t))?;
+            let (stats, built) = prepared.write_vdb_with(
+                path,
+                &vdb_opts,
+                &mut |d, t| progress.tile(d, t),
+                &stages,
+            )?;
             outputs.push(path.display().to_string());
             (stats, built)
         }
         None => {
-            let built = prepared.build()?;
+            let built = prepared.build_with(&stages)?;
             (built.stats.clone(), Some(built))
         }
     };
@@ -293,7 +280,12 @@ fn build(a: &Args) -> Result<()> {
         if let Some(path) = &a.mesh {
             let t = Instant::now();
             super::ensure_parent(path)?;
-            let mesh = whorl::mesh::extract_level_set(ls, &Default::default());
+            let mesh = whorl::mesh::extract_level_set_progress(
+                ls,
+                &Default::default(),
+                whorl::mesh::MeshAttributes::ALL,
+                &stages,
+            );
             whorl::mesh::write(&mesh, path)?;
             t_mesh = Some(t.elapsed().as_secs_f64());
             stats.peak_rss_after.push(StagePeak::now("mesh"));
@@ -301,7 +293,8 @@ fn build(a: &Args) -> Result<()> {
         }
         if let Some(path) = &a.preview {
             let t = Instant::now();
-            let img = whorl::render::render(ls, &whorl::render::RenderOptions::default())?;
+            let img =
+                whorl::render::render_with(ls, &whorl::render::RenderOptions::default(), &stages)?;
             super::render::write(&img, path, None)?;
             t_preview = Some(t.elapsed().as_secs_f64());
             stats.peak_rss_after.push(StagePeak::now("preview"));
@@ -309,11 +302,11 @@ fn build(a: &Args) -> Result<()> {
         }
     }
     let grids = match &built {
-        Some(b) => b.grid_names(a.fog),
+        Some(b) => b.grid_names(&vdb_opts),
         None if a.fog => vec!["surface", "color", "part", "density"],
         None => vec!["surface", "color", "part"],
     };
-    let resolution = a.voxel_size.is_none().then_some(a.res);
+    let resolution = a.model_args.res_given();
     if let Some(r) = &stats.contact {
         let active = stats.active_voxels;
         eprintln!(
@@ -335,8 +328,8 @@ fn build(a: &Args) -> Result<()> {
                 model,
                 resolution,
                 voxel_size: stats.voxel_size,
-                band_voxels: a.band,
-                seed: a.seed,
+                band_voxels: a.model_args.band,
+                seed: a.model_args.seed,
                 threads: rayon::current_num_threads(),
                 active_voxels: active,
                 leaf_count: stats.leaf_count,
@@ -378,7 +371,7 @@ fn build(a: &Args) -> Result<()> {
             resolution,
             voxel_size: stats.voxel_size,
             band_voxels: stats.band,
-            seed: a.seed,
+            seed: a.model_args.seed,
             threads: rayon::current_num_threads(),
             bbox_min: bbox.min.to_array(),
             bbox_max: bbox.max.to_array(),

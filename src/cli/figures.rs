@@ -1,7 +1,7 @@
 //! `whorl figures --out DIR`: the chapter's figures, one PNG per figure, its panels (the
 //! stages the chapter shows left to right) side by side, each labelled (a), (b), … with a
 //! short note, and the figure's number and caption drawn under them
-//! ([`whorl::render::text`], a built-in bitmap font).
+//! ([`whorl::render::draw_text`], a built-in bitmap font).
 //!
 //! Each panel is a model set-up of [`whorl::models::murex::figure_models_with`] (or any
 //! built-in model, by name), sampled at `--res` (× the figure's `scale`), and all panels of
@@ -19,15 +19,14 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 
 use glam::DVec3;
-use whorl::blobtree::{Model, Node, Texture, shell_textures};
+use whorl::blobtree::{Node, Texture, shell_textures};
 use whorl::color::linear_to_srgb;
 use whorl::grid::LevelSet;
-use whorl::level_set::{NarrowBandOptions, narrow_band};
-use whorl::render::section::{Plane, section};
-use whorl::render::shade::shoulder;
-use whorl::render::text::{draw_text, line_height, text_width};
-use whorl::render::{Frame, RenderGrids, RenderOptions, render_grids_framed};
-use whorl::sample::{DEFAULT_BAND, SampleOptions, SubLeaf, sample};
+use whorl::render::{
+    Frame, Plane, RenderGrids, RenderOptions, draw_text, line_height, render_grids_framed, section,
+    shoulder, text_width,
+};
+use whorl::{BuildOptions, ModelSpec};
 
 /// Options of `whorl figures`.
 #[derive(clap::Args, Debug)]
@@ -354,7 +353,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
         assignments: a.params.clone(),
     }
     .murex()?;
-    let setups = whorl::models::murex::figure_models_with(&params, a.seed);
+    let setups = whorl::models::murex::figure_models_with(&params, a.seed)?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create the folder {}", a.out.display()))?;
     let mut written = Vec::new();
@@ -362,7 +361,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
         let t0 = Instant::now();
         let pic = figure_picture(f, a, &setups)?;
         let path = a.out.join(format!("fig-{}.png", f.id));
-        whorl::render::image::write_srgb8_png(&path, pic.width, pic.height, &pic.rgb)?;
+        whorl::render::write_srgb8_png(&path, pic.width, pic.height, &pic.rgb)?;
         eprintln!(
             "{}: figure {}, {} panel(s), {}x{} px, res {}, ao {}, samples {}, {:.2} s",
             path.display(),
@@ -385,7 +384,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("cannot create the folder {}", dir.display()))?;
         }
-        whorl::render::image::write_srgb8_png(path, sheet.width, sheet.height, &sheet.rgb)?;
+        whorl::render::write_srgb8_png(path, sheet.width, sheet.height, &sheet.rgb)?;
         eprintln!(
             "{}: contact sheet of {} figure(s), {}x{} px",
             path.display(),
@@ -515,25 +514,20 @@ fn fig_10_2_planes() -> [Plane; 2] {
 }
 
 fn panel_level_set(setups: &[(String, Node)], name: &str, res: u32, seed: u64) -> Result<LevelSet> {
-    if let Some(pair) = whorl::models::contact_pair(name, seed) {
-        use whorl::pipeline::{Resolution, sample_pair};
-        let b = sample_pair(
-            &pair,
-            Resolution::Voxels(res),
-            DEFAULT_BAND,
-            SubLeaf::default(),
-        )?;
-        return Ok(b.contact.union);
-    }
-    let root = panel_model(setups, name)?;
-    let m = Model::compile(&root).with_context(|| format!("cannot compile the panel {name}"))?;
-    let opts = SampleOptions::for_resolution(&m, res, DEFAULT_BAND)?;
-    let s = sample(&m, &opts).with_context(|| format!("cannot sample the panel {name}"))?;
-    let ls = narrow_band(s, &NarrowBandOptions::default());
-    if ls.surface().active_voxel_count() == 0 {
-        bail!("the figure panel {name} has no surface at res {res}");
-    }
-    Ok(ls)
+    // A contact pair (the anemone) is built as the pipeline builds it for this seed; any other
+    // panel is its set-up's tree (a built-in's at its defaults).
+    let spec = if whorl::models::contact_pair(name, seed).is_some() {
+        ModelSpec::Builtin {
+            name: name.to_string(),
+            seed,
+            params: Default::default(),
+        }
+    } else {
+        ModelSpec::node(name, panel_model(setups, name)?)
+    };
+    let built = whorl::build(&spec, &BuildOptions::at_resolution(res))
+        .with_context(|| format!("cannot build the figure panel {name}"))?;
+    Ok(built.into_level_set())
 }
 
 /// The tree of panel `name`: a figure set-up, else a built-in model.

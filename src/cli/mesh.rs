@@ -131,9 +131,10 @@ fn run_in_pool(a: &Args) -> Result<()> {
     let t_read = t0.elapsed().as_secs_f64();
     let mut best = f64::INFINITY;
     let mut m = mesh::Mesh::default();
+    let stages = super::progress::StageBars::new(&a.input);
     for _ in 0..a.repeat {
         let t1 = Instant::now();
-        m = mesh::extract_level_set_with(ls, &opts, attrs);
+        m = mesh::extract_level_set_progress(ls, &opts, attrs, &stages);
         best = best.min(t1.elapsed().as_secs_f64());
     }
     let t2 = Instant::now();
@@ -187,7 +188,7 @@ fn fast_path(a: &Args, opts: &MeshOptions) -> Result<()> {
             a.input
         );
     }
-    let spec = super::model_spec(&a.input, 1, None, &[])?;
+    let spec = super::model_spec(&a.input)?;
     let fo = FastMeshOptions {
         resolution: match a.voxel_size {
             Some(h) => Resolution::VoxelSize(h),

@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 use whorl::io::vdb::{LevelSetFile, Select};
 use whorl::pipeline::{ModelParams, ModelSpec};
 
+mod args;
 mod assemble;
 mod batch;
 mod build;
@@ -20,6 +21,7 @@ mod info;
 mod mesh;
 mod models;
 mod plan;
+mod progress;
 mod render;
 mod scene;
 mod thickness;
@@ -85,29 +87,16 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// MODEL with its seed and parameters (`--params FILE`, then each `--param KEY=VALUE`), as
-/// the library resolves it ([`whorl::pipeline::ModelSpec::from_arg`]).
-pub fn model_spec(
-    model: &str,
-    seed: u64,
-    param_file: Option<&Path>,
-    params: &[String],
-) -> Result<ModelSpec> {
-    Ok(ModelSpec::from_arg(
-        model,
-        seed,
-        ModelParams {
-            file: param_file.map(Path::to_path_buf),
-            assignments: params.to_vec(),
-        },
-    )?)
+/// MODEL (a built-in name or a scene file) with seed 1 and no parameters.
+pub fn model_spec(model: &str) -> Result<ModelSpec> {
+    Ok(ModelSpec::from_arg(model, 1, ModelParams::default())?)
 }
 
 /// Checks the inputs and outputs a command names before it does any work (formats known
 /// from extensions, folders writable, no output overwriting an input or another output):
-/// see [`whorl::io::outputs`].
-pub fn check_outputs(fill: impl FnOnce(&mut whorl::io::outputs::Outputs)) -> Result<()> {
-    let mut o = whorl::io::outputs::Outputs::new();
+/// see [`whorl::io::Outputs`].
+pub fn check_outputs(fill: impl FnOnce(&mut whorl::io::Outputs)) -> Result<()> {
+    let mut o = whorl::io::Outputs::new();
     fill(&mut o);
     Ok(o.check()?)
 }

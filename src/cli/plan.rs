@@ -10,7 +10,8 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 
 use whorl::pipeline::{PlanModel, PlanOptions, TilePlan, build_part, plan};
-use whorl::sample::DEFAULT_BAND;
+
+use super::args::ModelArgs;
 
 /// Options of `whorl plan`.
 #[derive(clap::Args, Debug)]
@@ -18,24 +19,9 @@ pub struct Args {
     /// A built-in model name (see `whorl models`) or a .ron scene (read again by every
     /// `whorl build --plan` and `whorl assemble`: on a cluster, a path they all see).
     pub model: String,
-    /// Voxels along the longest side of the model's surface bounding box.
-    #[arg(long, default_value_t = 256, conflicts_with = "voxel_size")]
-    pub res: u32,
-    /// The voxel size in world units (instead of --res).
-    #[arg(long)]
-    pub voxel_size: Option<f64>,
-    /// Half width of the narrow band, in voxels.
-    #[arg(long, default_value_t = DEFAULT_BAND)]
-    pub band: f64,
-    /// Seed of the model's random choices.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Override one model parameter, KEY=VALUE with a RON value (repeatable).
-    #[arg(long = "param", value_name = "KEY=VALUE")]
-    pub params: Vec<String>,
-    /// A RON file of model parameters.
-    #[arg(long = "params", value_name = "FILE.ron")]
-    pub param_file: Option<PathBuf>,
+    /// The model and how finely to sample it.
+    #[command(flatten)]
+    pub model_args: ModelArgs,
     /// Sub-cell culling levels below the leaves, 0, 1 or 2 (the same bytes at every setting).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(0..=2))]
     pub sub_leaf: u8,
@@ -64,21 +50,21 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     super::check_outputs(|o| {
         o.maybe_input("the model", super::model_file(&a.model))
-            .maybe_input("the parameter file", a.param_file.as_ref())
+            .maybe_input("the parameter file", a.model_args.param_file())
             .output("-o", &a.output, &["json"]);
     })?;
     let pool = super::thread_pool(a.threads)?;
     let t0 = Instant::now();
     let model = PlanModel {
         model: a.model.clone(),
-        seed: a.seed,
-        params: a.params.clone(),
-        params_file: a.param_file.clone(),
+        seed: a.model_args.seed,
+        params: a.model_args.params.clone(),
+        params_file: a.model_args.param_file.clone(),
     };
     let opts = PlanOptions {
-        res: a.voxel_size.is_none().then_some(a.res),
-        voxel_size: a.voxel_size,
-        band: a.band,
+        res: a.model_args.res_given(),
+        voxel_size: a.model_args.voxel_size,
+        band: a.model_args.band,
         sub_leaf: a.sub_leaf,
         fog: a.fog,
         half: a.half,

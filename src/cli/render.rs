@@ -8,10 +8,12 @@ use anyhow::{Result, bail};
 
 use whorl::io::vdb::{LevelSetFile, Select};
 use whorl::level_set::LevelSet;
-use whorl::pipeline::{BuildOptions, Resolution};
-use whorl::render::section::{SectionSpec, centre, section};
-use whorl::render::{Image, RenderGrids, RenderOptions, render_grids, turntable_views};
-use whorl::sample::DEFAULT_BAND;
+use whorl::render::{
+    Image, RenderGrids, RenderOptions, SectionSpec, centre, render_grids_framed_with, section,
+    turntable_views,
+};
+
+use super::args::ModelArgs;
 
 /// Options of `whorl render`.
 #[derive(clap::Args, Debug)]
@@ -49,28 +51,18 @@ pub struct Args {
     /// No shadows from the key light.
     #[arg(long)]
     pub no_shadows: bool,
-    /// For a model: voxels along the longest side of its surface bounding box.
-    #[arg(long, default_value_t = 256, conflicts_with = "voxel_size")]
-    pub res: u32,
-    /// For a model: the voxel size in world units (instead of --res).
-    #[arg(long)]
-    pub voxel_size: Option<f64>,
-    /// For a model: half width of the narrow band, in voxels.
-    #[arg(long, default_value_t = DEFAULT_BAND)]
-    pub band: f64,
+    /// For a model: which one and how finely to sample it.
+    #[command(flatten)]
+    pub model_args: ModelArgs,
     /// Cut the level set with a plane and show the cut face: `x`, `y` or `z` (through the
     /// centre of the surface's box, removing the + side) or `px,py,pz,nx,ny,nz` (a point and
     /// a normal, world units; the side the normal points to is removed). Repeat to keep the
     /// intersection of the half-spaces.
-    #[arg(long, value_name = "PLANE", value_parser = parse_section, allow_hyphen_values = true)]
+    #[arg(long, value_name = "PLANE", value_parser = SectionSpec::parse, allow_hyphen_values = true)]
     pub section: Vec<SectionSpec>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-}
-
-fn parse_section(s: &str) -> Result<SectionSpec, String> {
-    SectionSpec::parse(s)
 }
 
 /// Parses `WIDTHxHEIGHT` (each side 1..=16384).
@@ -120,12 +112,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
             &Select::default(),
         )?))
     } else {
-        Source::Model(Box::new(sample_model(
-            &a.input,
-            a.res,
-            a.voxel_size,
-            a.band,
-        )?))
+        Source::Model(Box::new(sample_model(&a.input, &a.model_args)?))
     };
     let t_ls = t0.elapsed().as_secs_f64();
     let grids = source.grids();
@@ -150,8 +137,9 @@ fn run_in_pool(a: &Args) -> Result<()> {
         None => vec![opts],
     };
     let mut stats = whorl::render::TraceStats::default();
+    let stages = super::progress::StageBars::new(&a.input);
     for (i, v) in views.iter().enumerate() {
-        let img = render_grids(&grids, v)?;
+        let img = render_grids_framed_with(&grids, v, None, &stages)?;
         stats.add(&img.stats);
         let (png, exr) = match a.turntable {
             Some(_) => (
@@ -207,24 +195,10 @@ impl Source {
     }
 }
 
-/// Builds a model (built-in name or scene, seed 1, default parameters) into a level set by
-/// the library's one path ([`whorl::pipeline::build`]): a contact pair comes out fitted.
-pub(super) fn sample_model(
-    model: &str,
-    res: u32,
-    voxel_size: Option<f64>,
-    band: f64,
-) -> Result<LevelSet> {
-    let spec = super::model_spec(model, 1, None, &[])?;
-    let opts = BuildOptions {
-        resolution: match voxel_size {
-            Some(h) => Resolution::VoxelSize(h),
-            None => Resolution::Voxels(res),
-        },
-        band,
-        ..BuildOptions::default()
-    };
-    Ok(whorl::pipeline::build(&spec, &opts)?.into_level_set())
+/// Builds a model (built-in name or scene, with its seed and parameters) into a level set
+/// by the library's one path ([`whorl::pipeline::build`]): a contact pair comes out fitted.
+pub(super) fn sample_model(model: &str, m: &ModelArgs) -> Result<LevelSet> {
+    Ok(whorl::pipeline::build(&m.spec(model)?, &m.build_options())?.into_level_set())
 }
 
 /// Writes the PNG and, if asked, the EXR of an image.

@@ -4,7 +4,7 @@ use std::io::Write;
 
 use anyhow::{Context, Result};
 
-use whorl::blobtree::scene::Scene;
+use whorl::blobtree::Scene;
 
 /// Options of `whorl scene`.
 #[derive(clap::Args, Debug)]
@@ -22,7 +22,7 @@ pub fn run(a: Args) -> Result<()> {
         o.maybe_input("the model", super::model_file(&a.model))
             .output("-o", &a.output, &[]);
     })?;
-    let (name, root) = super::model_spec(&a.model, 1, None, &[])?.tree()?;
+    let (name, root) = super::model_spec(&a.model)?.tree()?;
     let scene = Scene { name, root };
     let text = scene.to_ron();
     super::ensure_parent(&a.output)?;

@@ -16,27 +16,22 @@ use whorl::io::vdb::{
 };
 use whorl::level_set::LevelSet;
 use whorl::level_set::thickness::{
-    Report, ReportOptions, Thickness, ThicknessOptions, report, thickness,
+    Report, ReportOptions, Thickness, ThicknessOptions, report, thickness_with,
 };
 use whorl::render::chart::{
     ColorScale, HistogramStyle, legend, lin, surface_colors, write_histogram_png,
 };
-use whorl::sample::DEFAULT_BAND;
+
+use super::args::ModelArgs;
 
 /// Options of `whorl thickness`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// A .vdb file with a level set, a built-in model name (see `whorl models`) or a .ron scene.
     pub input: String,
-    /// For a model: voxels along the longest side of its surface bounding box.
-    #[arg(long, default_value_t = 256, conflicts_with = "voxel_size")]
-    pub res: u32,
-    /// For a model: the voxel size in world units (instead of --res).
-    #[arg(long)]
-    pub voxel_size: Option<f64>,
-    /// For a model: half width of the narrow band, in voxels.
-    #[arg(long, default_value_t = DEFAULT_BAND)]
-    pub band: f64,
+    /// For a model: which one and how finely to sample it.
+    #[command(flatten)]
+    pub model_args: ModelArgs,
     /// For a .vdb: the level-set grid to measure (default: `surface`, else the file's first
     /// level-set grid).
     #[arg(long)]
@@ -146,7 +141,7 @@ fn load(a: &Args) -> Result<Input> {
             attributes: false,
         });
     }
-    let ls = super::render::sample_model(&a.input, a.res, a.voxel_size, a.band)?;
+    let ls = super::render::sample_model(&a.input, &a.model_args)?;
     Ok(Input {
         ls,
         attributes: true,
@@ -171,7 +166,7 @@ fn measure(a: &Args) -> Result<()> {
         max_thickness: a.max_thickness,
         ..ThicknessOptions::default()
     };
-    let th = thickness(ls, &opts)?;
+    let th = thickness_with(ls, &opts, &super::progress::StageBars::new(&a.input))?;
     let t_th = t1.elapsed().as_secs_f64();
     let t2 = Instant::now();
     let rep = report(

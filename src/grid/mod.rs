@@ -8,7 +8,7 @@
 //! - **Internal-16³** slot: an 8³ *leaf* or an 8³ tile.
 //! - **Leaf**: 512 values and a 512-bit active mask.
 //!
-//! Offsets are OpenVDB's ([`coord`]): in a leaf `(x&7)<<6 | (y&7)<<3 | (z&7)`, in an
+//! Offsets are OpenVDB's (`coord`): in a leaf `(x&7)<<6 | (y&7)<<3 | (z&7)`, in an
 //! internal-16³ `((x&127)>>3)<<8 | …`, in an internal-32³ `((x&4095)>>7)<<10 | …`; masks are
 //! `u64` words with bit `n` in word `n>>6`. Coordinates are `i32` with origins found by
 //! flooring (`x & !4095`), so negative coordinates are ordinary. The views
@@ -44,20 +44,20 @@
 
 #![warn(missing_docs)]
 
-pub mod accessor;
-pub mod coord;
-pub mod domain;
-pub mod internal;
-pub mod iter;
-pub mod leaf;
-pub mod level_set;
-pub mod linear;
-pub mod mask;
-pub mod ops;
+mod accessor;
+pub(crate) mod coord;
+mod domain;
+mod internal;
+mod iter;
+mod leaf;
+mod level_set;
+pub(crate) mod linear;
+mod mask;
+pub(crate) mod ops;
 mod sparse;
-pub mod transform;
-pub mod tree;
-pub mod value;
+mod transform;
+mod tree;
+mod value;
 
 #[cfg(test)]
 mod tests;

@@ -80,6 +80,7 @@ pub(crate) fn redistance_blocks<T: crate::grid::GridValue>(
     arrays: Arrays<'_>,
     fm: &Options,
     only: Option<&std::collections::HashSet<IVec3>>,
+    progress: &dyn crate::progress::Progress,
 ) {
     // Leaves grouped by their internal-16³ node, blocks in sorted order, leaves in index order.
     let mut keyed: Vec<(IVec3, usize)> = (0..grid.leaf_count())
@@ -96,6 +97,7 @@ pub(crate) fn redistance_blocks<T: crate::grid::GridValue>(
             s = i;
         }
     }
+    progress.start("level set", blocks.len() as u64);
     let src_phi: &[f32] = arrays.phi;
     let src_col: &[[f32; 3]] = arrays.color;
     let src_part: &[i32] = arrays.part;
@@ -166,9 +168,11 @@ pub(crate) fn redistance_blocks<T: crate::grid::GridValue>(
             phi.truncate(keep);
             col.truncate(keep);
             part.truncate(keep);
+            progress.inc(1);
             (own, phi, col, part)
         })
         .collect();
+    progress.finish();
     let (dst_phi, dst_col, dst_part) = (arrays.phi, arrays.color, arrays.part);
     for (own, phi, col, part) in results {
         for (k, &li) in own.iter().enumerate() {

@@ -7,4 +7,6 @@ mod redistance;
 pub mod thickness;
 
 pub use crate::grid::{LevelSet, LevelSetError, LevelSetParts};
-pub use redistance::{NarrowBandOptions, narrow_band, narrow_band_blocks, narrow_band_of_grids};
+pub use redistance::{
+    NarrowBandOptions, narrow_band, narrow_band_blocks, narrow_band_of_grids, narrow_band_with,
+};

@@ -9,6 +9,7 @@ use rayon::prelude::*;
 use super::LevelSet;
 use crate::grid::ops::{block_values, pack_leaf};
 use crate::grid::{Grid, LEAF_SIZE, Leaf, SparseDomain, TileLevel};
+use crate::progress::{NoProgress, Progress};
 use crate::sample::Sampled;
 
 /// Options of [`narrow_band`].
@@ -36,7 +37,13 @@ impl Default for NarrowBandOptions {
 /// Assumes what the sampler guarantees: every voxel within band·h of the surface lies in a
 /// leaf and was evaluated; voxels it did not evaluate hold ±∞ by side.
 pub fn narrow_band(s: Sampled, opts: &NarrowBandOptions) -> LevelSet {
-    narrow_band_of(s, opts, None)
+    narrow_band_of(s, opts, None, &NoProgress)
+}
+
+/// [`narrow_band`], reporting to `progress` the stage `"level set"` with a unit per 128³
+/// block marched (one unit for a global march).
+pub fn narrow_band_with(s: Sampled, opts: &NarrowBandOptions, progress: &dyn Progress) -> LevelSet {
+    narrow_band_of(s, opts, None, progress)
 }
 
 /// [`narrow_band`] of the 128³ blocks (internal-16³ nodes) whose origins are in `only`
@@ -55,6 +62,7 @@ pub fn narrow_band_blocks(
             ..*opts
         },
         Some(only),
+        &NoProgress,
     )
 }
 
@@ -74,13 +82,14 @@ pub fn narrow_band_of_grids(
     band: f64,
     opts: &NarrowBandOptions,
 ) -> LevelSet {
-    narrow_band_grids(phi, color, part, voxel_size, band, opts, None)
+    narrow_band_grids(phi, color, part, voxel_size, band, opts, None, &NoProgress)
 }
 
 fn narrow_band_of(
     s: Sampled,
     opts: &NarrowBandOptions,
     only: Option<&std::collections::HashSet<glam::IVec3>>,
+    progress: &dyn Progress,
 ) -> LevelSet {
     let Sampled {
         phi,
@@ -97,9 +106,11 @@ fn narrow_band_of(
         options.band,
         opts,
         only,
+        progress,
     )
 }
 
+#[allow(clippy::too_many_arguments)]
 fn narrow_band_grids(
     phi: &Grid<f32>,
     color: &Grid<[f32; 3]>,
@@ -108,6 +119,7 @@ fn narrow_band_grids(
     band: f64,
     opts: &NarrowBandOptions,
     only: Option<&std::collections::HashSet<glam::IVec3>>,
+    progress: &dyn Progress,
 ) -> LevelSet {
     let bg = (band * h) as f32;
     let n = phi.linear_len();
@@ -155,10 +167,14 @@ fn narrow_band_grids(
             },
             &fm,
             only,
+            progress,
         );
     } else {
+        progress.start("level set", 1);
         let domain = SparseDomain::new(phi);
         fast_marching::redistance_with(&domain, &mut values, &fm, (&mut col[..], &mut prt[..]));
+        progress.inc(1);
+        progress.finish();
     }
     // Back into leaves: active where |φ| < band·h; others ±background.
     let leaves: Vec<(Option<Box<Leaf<f32>>>, bool)> = (0..phi.leaf_count())

@@ -173,6 +173,7 @@ pub(super) fn marching_cubes(
     h: f64,
     opts: &MeshOptions,
     attrs: Attributes<'_>,
+    progress: &dyn crate::progress::Progress,
 ) -> Mesh {
     let iso = opts.iso;
     let n = grid.leaf_count();
@@ -282,6 +283,7 @@ pub(super) fn marching_cubes(
         color_direct: attrs.color.is_some_and(|c| grid.same_leaf_layout(c)),
         part_direct: attrs.part.is_some_and(|p| grid.same_leaf_layout(p)),
     };
+    progress.start("mesh", n as u64);
     let per_leaf: Vec<LeafOut> = outs
         .into_par_iter()
         .map_init(
@@ -293,9 +295,14 @@ pub(super) fn marching_cubes(
                     Box::new([0.0f32; B * B * B]),
                 )
             },
-            |(ca, pa, block), (li, out)| mesh_leaf(&ctx, li, out, block, ca.as_mut(), pa.as_mut()),
+            |(ca, pa, block), (li, out)| {
+                let l = mesh_leaf(&ctx, li, out, block, ca.as_mut(), pa.as_mut());
+                progress.inc(1);
+                l
+            },
         )
         .collect();
+    progress.finish();
     // Centre vertices (rare) go after the edge vertices, in file order.
     let mut extra_base = Vec::with_capacity(per_leaf.len());
     let mut next = total;

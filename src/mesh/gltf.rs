@@ -20,8 +20,19 @@ const UNSIGNED_INT: u32 = 5125;
 const ARRAY_BUFFER: u32 = 34962;
 const ELEMENT_ARRAY_BUFFER: u32 = 34963;
 
+/// Why a mesh cannot be encoded as binary glTF.
+#[derive(Debug, thiserror::Error)]
+pub enum GlbError {
+    /// The file would not fit glTF's 32-bit lengths.
+    #[error("the glTF file would be {0} bytes, over 4 GiB")]
+    TooLarge(usize),
+    /// The JSON chunk could not be encoded.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+}
+
 /// The `.glb` bytes of `mesh`; an error if it does not fit glTF's 32-bit lengths.
-pub fn encode_glb(mesh: &Mesh) -> Result<Vec<u8>, String> {
+pub fn encode_glb(mesh: &Mesh) -> Result<Vec<u8>, GlbError> {
     let n = mesh.positions.len();
     let mut bin: Vec<u8> = Vec::new();
     let mut views: Vec<Value> = Vec::new();
@@ -102,13 +113,12 @@ pub fn encode_glb(mesh: &Mesh) -> Result<Vec<u8>, String> {
         doc["bufferViews"] = Value::Array(views);
         doc["accessors"] = Value::Array(accessors);
     }
-    let mut text = serde_json::to_vec(&doc).map_err(|e| e.to_string())?;
+    let mut text = serde_json::to_vec(&doc)?;
     while text.len() % 4 != 0 {
         text.push(b' ');
     }
     let total = 12 + 8 + text.len() + if has_mesh { 8 + bin.len() } else { 0 };
-    let total32 = u32::try_from(total)
-        .map_err(|_| format!("the glTF file would be {total} bytes, over 4 GiB"))?;
+    let total32 = u32::try_from(total).map_err(|_| GlbError::TooLarge(total))?;
     let mut out = Vec::with_capacity(total);
     out.extend_from_slice(&MAGIC.to_le_bytes());
     out.extend_from_slice(&2u32.to_le_bytes());

@@ -11,11 +11,11 @@
 //! # Method: marching cubes with a generated, face-consistent table
 //! Cells are the cubes whose 8 corners are voxels; a vertex sits on each crossed edge at the
 //! zero of the linear interpolant of φ, and the triangles of a cell come from a case table
-//! ([`tables`]) that is *generated* from one rule: on every face, the contour segments depend
+//! (`tables`) that is *generated* from one rule: on every face, the contour segments depend
 //! only on that face's four values (the asymptotic decider on ambiguous faces), and each
 //! cycle of segments is triangulated without a diagonal that another cell could also use.
 //! That is what makes the output a closed, consistently oriented 2-manifold for every input
-//! (the argument is in [`tables`]), not just for the test shapes.
+//! (the argument is in `tables`), not just for the test shapes.
 //!
 //! Why this and not the alternatives:
 //! - **Dual contouring / surface nets with a QEF** (one vertex per cell, one quad per crossed
@@ -35,7 +35,7 @@
 //!   map; the result is identical at every thread count.
 //!
 //! Adaptivity (`MeshOptions::adaptivity` > 0) simplifies the result afterwards by edge
-//! collapses that keep it a closed manifold ([`adapt`]).
+//! collapses that keep it a closed manifold (`adapt`).
 //!
 //! # Input assumptions and output guarantees
 //! Assumes a level set in the sense of [`crate::level_set`]: inside where φ < iso, and the
@@ -47,23 +47,26 @@
 
 #![warn(missing_docs)]
 
-pub mod adapt;
-pub mod check;
+mod adapt;
+mod check;
 mod extract;
-pub mod gltf;
+mod gltf;
 #[allow(clippy::module_inception)]
 mod mesh;
-pub mod obj;
-pub mod ply;
-pub mod tables;
+mod obj;
+mod ply;
+mod tables;
 
 use std::path::{Path, PathBuf};
 
+pub use adapt::simplify;
 pub use check::{MeshReport, check};
+pub use gltf::GlbError;
 pub use mesh::Mesh;
 
 use crate::grid::Grid;
 use crate::level_set::LevelSet;
+use crate::progress::{NoProgress, Progress};
 
 /// Options of [`extract`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -71,7 +74,7 @@ pub struct MeshOptions {
     /// The iso-value of φ (world units; 0 for the surface of a level set).
     pub iso: f32,
     /// 0 keeps every triangle; in (0, 1] collapses edges where the surface is flat, the
-    /// larger the flatter it needs to be less (see [`adapt`]).
+    /// larger the flatter it needs to be less (see `adapt`).
     pub adaptivity: f32,
 }
 
@@ -92,7 +95,7 @@ pub fn extract(grid: &Grid<f32>, voxel_size: f64, opts: &MeshOptions) -> Mesh {
         part: None,
     };
     finish(
-        extract::marching_cubes(grid, voxel_size, opts, attrs),
+        extract::marching_cubes(grid, voxel_size, opts, attrs, &NoProgress),
         voxel_size,
         opts,
     )
@@ -130,12 +133,23 @@ impl MeshAttributes {
 /// The surface of a level set in world coordinates (placed by its transform) with the
 /// attributes `attrs` asks for.
 pub fn extract_level_set_with(ls: &LevelSet, opts: &MeshOptions, attrs: MeshAttributes) -> Mesh {
-    let mut m = extract_with(
+    extract_level_set_progress(ls, opts, attrs, &NoProgress)
+}
+
+/// [`extract_level_set_with`], reporting the stage `"mesh"` (a unit per leaf) to `progress`.
+pub fn extract_level_set_progress(
+    ls: &LevelSet,
+    opts: &MeshOptions,
+    attrs: MeshAttributes,
+    progress: &dyn Progress,
+) -> Mesh {
+    let mut m = extract_with_progress(
         ls.surface(),
         ls.voxel_size(),
         opts,
         attrs.color.then_some(ls.color()),
         attrs.part.then_some(ls.part()),
+        progress,
     );
     m.translate(ls.transform().origin.to_array());
     m
@@ -149,9 +163,21 @@ pub fn extract_with(
     color: Option<&Grid<[f32; 3]>>,
     part: Option<&Grid<i32>>,
 ) -> Mesh {
+    extract_with_progress(grid, voxel_size, opts, color, part, &NoProgress)
+}
+
+/// [`extract_with`], reporting the stage `"mesh"` (a unit per leaf) to `progress`.
+pub fn extract_with_progress(
+    grid: &Grid<f32>,
+    voxel_size: f64,
+    opts: &MeshOptions,
+    color: Option<&Grid<[f32; 3]>>,
+    part: Option<&Grid<i32>>,
+    progress: &dyn Progress,
+) -> Mesh {
     let attrs = extract::Attributes { color, part };
     finish(
-        extract::marching_cubes(grid, voxel_size, opts, attrs),
+        extract::marching_cubes(grid, voxel_size, opts, attrs, progress),
         voxel_size,
         opts,
     )
@@ -195,13 +221,13 @@ pub enum MeshError {
     /// The extension is not `.ply`, `.obj` or `.glb`.
     #[error("{0}: unknown mesh format (expected a .ply, .obj or .glb file name)")]
     UnknownFormat(PathBuf),
-    /// The mesh does not fit the format (e.g. a glTF buffer over 4 GiB).
-    #[error("{path}: {what}")]
+    /// The mesh does not fit the format (a glTF buffer over 4 GiB).
+    #[error("{path}: {source}")]
     TooLarge {
         /// The file.
         path: PathBuf,
         /// What does not fit.
-        what: String,
+        source: GlbError,
     },
     /// Writing failed.
     #[error("cannot write {path}: {source}")]
@@ -218,7 +244,7 @@ pub enum MeshError {
 pub enum EncodeError {
     /// The mesh does not fit the format (binary glTF holds at most 4 GiB).
     #[error("the mesh does not fit the format: {0}")]
-    TooLarge(String),
+    TooLarge(#[from] GlbError),
     /// The writer failed.
     #[error(transparent)]
     Io(#[from] std::io::Error),
@@ -229,29 +255,29 @@ pub fn encode(mesh: &Mesh, format: Format, w: &mut impl std::io::Write) -> Resul
     match format {
         Format::Ply => ply::write_ply(mesh, w)?,
         Format::Obj => obj::write_obj(mesh, w)?,
-        Format::Glb => w.write_all(&gltf::encode_glb(mesh).map_err(EncodeError::TooLarge)?)?,
+        Format::Glb => w.write_all(&gltf::encode_glb(mesh)?)?,
     }
     Ok(())
 }
 
-/// Writes `mesh` to `path` in the format of its extension ([`encode`]), atomically (the
-/// file appears complete or not at all).
+/// Writes `mesh` to `path` in the format of its extension: [`encode`] through the atomic
+/// write (the file appears complete or not at all).
 pub fn write(mesh: &Mesh, path: &Path) -> Result<(), MeshError> {
     let format =
         Format::from_path(path).ok_or_else(|| MeshError::UnknownFormat(path.to_path_buf()))?;
-    let io = |source| MeshError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    match format {
-        Format::Ply => crate::file::write_atomic(path, |w| ply::write_ply(mesh, w)).map_err(io),
-        Format::Obj => crate::file::write_atomic(path, |w| obj::write_obj(mesh, w)).map_err(io),
-        Format::Glb => {
-            let glb = gltf::encode_glb(mesh).map_err(|what| MeshError::TooLarge {
-                path: path.to_path_buf(),
-                what,
-            })?;
-            crate::file::write_atomic(path, |w| std::io::Write::write_all(w, &glb)).map_err(io)
+    let mut too_large = None;
+    let written = crate::file::write_atomic(path, |w| match encode(mesh, format, w) {
+        Ok(()) => Ok(()),
+        Err(EncodeError::Io(e)) => Err(e),
+        Err(EncodeError::TooLarge(e)) => {
+            too_large = Some(e);
+            Err(std::io::Error::other("the mesh does not fit the format"))
         }
+    });
+    let path = path.to_path_buf();
+    match (written, too_large) {
+        (_, Some(source)) => Err(MeshError::TooLarge { path, source }),
+        (Err(source), None) => Err(MeshError::Io { path, source }),
+        (Ok(()), None) => Ok(()),
     }
 }

@@ -176,6 +176,7 @@ impl Table {
     }
 
     /// Number of entries (configurations × choices).
+    #[cfg(test)]
     pub fn entry_count(&self) -> usize {
         self.entries.len()
     }
@@ -187,6 +188,7 @@ impl Table {
     }
 
     /// Number of entries with a centre vertex.
+    #[cfg(test)]
     pub fn centre_entries(&self) -> usize {
         self.entries
             .iter()
@@ -195,6 +197,7 @@ impl Table {
     }
 
     /// The largest number of triangles of any entry.
+    #[cfg(test)]
     pub fn max_triangles(&self) -> usize {
         self.entries
             .iter()

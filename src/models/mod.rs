@@ -6,9 +6,11 @@ use glam::DVec3;
 use crate::blobtree::{Falloff, Node};
 
 pub mod anemone;
+mod error;
 pub mod murex;
 
 pub use anemone::ContactPair;
+pub use error::ParamsError;
 
 /// A built-in model: its name pattern and one-line description.
 pub struct Builtin {

@@ -2,14 +2,14 @@
 //! resolved once by [`ModelSpec::resolve`]), how ([`BuildOptions`]), and the calls
 //! [`build`] (a level set in memory) and [`build_vdb`] (a `.vdb` file, built in tiles of
 //! 128³ blocks when the untiled build is estimated over the memory budget). Contact pairs
-//! (`anemone`) are built by both as two level sets fitted by contact ([`pair`]). The fast
+//! (`anemone`) are built by both as two level sets fitted by contact (`pair`). The fast
 //! mesh path (one-voxel band, no narrow band, mesh of the sampled field) is [`mesh_model`].
 //!
 //! The command line is a thin layer over this module: it parses, calls, and prints.
 
-pub mod pair;
+mod pair;
 mod spec;
-pub mod tiles;
+mod tiles;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -17,17 +17,19 @@ use std::time::Instant;
 pub use pair::{ContactBuild, contact_grids, pair_options, sample_pair};
 pub use spec::{ModelParams, ModelSpec, PARAMETRIC, Resolved};
 pub use tiles::{
-    AssembleStats, BuiltPart, PlanModel, PlanOptions, PlanTile, TilePlan, TilesError, assemble,
-    build_part, plan,
+    AssembleStats, BuiltPart, MAX_PLAN_BYTES, PLAN_FORMAT, PlanModel, PlanOptions, PlanTile,
+    TilePlan, TilesError, assemble, build_part, hash_bytes, is_part_temporary, part_name,
+    part_paths, plan,
 };
 
 use crate::blobtree::{Aabb, CompileError, Model};
 use crate::grid::{LevelSet, Transform};
+pub use crate::io::vdb::VdbOptions;
 use crate::io::vdb::{
-    FOG_NAME, GridClass, GridDataRef, TiledWriter, VdbError, WriteOptions, density_from_level_set,
-    write_grids, write_level_set,
+    FOG_NAME, GridClass, GridDataRef, TiledWriter, VdbError, density_from_level_set, write_grids,
+    write_level_set_with,
 };
-use crate::level_set::{NarrowBandOptions, narrow_band};
+use crate::level_set::{NarrowBandOptions, narrow_band_with};
 use crate::mesh::{Mesh, MeshOptions};
 use crate::ops::{ContactReport, OpsError};
 use crate::sample::{Counters, DEFAULT_BAND, Plan, SampleError, SampleOptions, SubLeaf};
@@ -41,9 +43,9 @@ pub enum Error {
     /// The scene file could not be read or is not a valid scene.
     #[error(transparent)]
     Scene(#[from] crate::blobtree::scene::SceneError),
-    /// A parameter file or assignment is bad.
-    #[error("{0}")]
-    Params(String),
+    /// A parameter file or assignment is bad, or the parameters cannot make the model.
+    #[error(transparent)]
+    Params(#[from] crate::models::ParamsError),
     /// Parameters were given to a model that takes none.
     #[error(
         "the model '{0}' has no parameters (--param/--params); the models with parameters are: murex"
@@ -159,15 +161,19 @@ impl BuildOptions {
             ..BuildOptions::default()
         }
     }
-}
 
-/// What goes into a `.vdb` file besides the level set's grids.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct VdbOptions {
-    /// Also write the `density` fog volume.
-    pub fog: bool,
-    /// The writer's options (half floats, compression).
-    pub write: WriteOptions,
+    /// The default options at voxel size `h` (world units).
+    pub fn at_voxel_size(h: f64) -> BuildOptions {
+        BuildOptions {
+            resolution: Resolution::VoxelSize(h),
+            ..BuildOptions::default()
+        }
+    }
+
+    /// These options with a band half width of `band` voxels.
+    pub fn band(self, band: f64) -> BuildOptions {
+        BuildOptions { band, ..self }
+    }
 }
 
 /// The memory decision of a build.
@@ -305,13 +311,13 @@ impl Built {
         }
     }
 
-    /// The names of the grids [`Built::write_vdb`] writes.
-    pub fn grid_names(&self, fog: bool) -> Vec<&'static str> {
+    /// The names of the grids [`Built::write_vdb`] writes with `out`.
+    pub fn grid_names(&self, out: &VdbOptions) -> Vec<&'static str> {
         let mut g = match self.output {
             Output::LevelSet(_) => vec!["surface", "color", "part"],
             Output::Contact(_) => vec!["surface", "surface_a", "surface_b", "color", "part"],
         };
-        if fog {
+        if out.fog {
             g.push(FOG_NAME);
         }
         g
@@ -320,13 +326,24 @@ impl Built {
     /// Writes the `.vdb` file (atomically, creating the folder): `surface`, `color`, `part`
     /// (and, for a pair, `surface_a` and `surface_b`; with fog, `density`).
     pub fn write_vdb(&self, path: &Path, out: &VdbOptions) -> Result<(), Error> {
+        self.write_vdb_with(path, out, &crate::progress::NoProgress)
+    }
+
+    /// [`Built::write_vdb`], reporting the stage `"write"` of a single level set (a unit per
+    /// leaf of every grid) to `progress`.
+    pub fn write_vdb_with(
+        &self,
+        path: &Path,
+        out: &VdbOptions,
+        progress: &dyn crate::progress::Progress,
+    ) -> Result<(), Error> {
         ensure_parent(path)?;
         let wrap = |source| Error::Write {
             path: path.to_path_buf(),
             source,
         };
         match &self.output {
-            Output::LevelSet(ls) => write_level_set(path, ls, out.fog, &out.write).map_err(wrap),
+            Output::LevelSet(ls) => write_level_set_with(path, ls, out, progress).map_err(wrap),
             Output::Contact(b) => {
                 let c = &b.contact;
                 let t = Transform::new(b.voxel_size, glam::DVec3::ZERO);
@@ -502,6 +519,11 @@ impl Prepared {
     /// Builds the level set in memory. An error when the build must go in tiles
     /// ([`Prepared::tile_blocks`]): use [`Prepared::write_vdb`] then.
     pub fn build(self) -> Result<Built, Error> {
+        self.build_with(&crate::progress::NoProgress)
+    }
+
+    /// [`Prepared::build`], reporting its stages (`"sample"`, `"level set"`) to `progress`.
+    pub fn build_with(self, progress: &dyn crate::progress::Progress) -> Result<Built, Error> {
         if let Some(why) = self.tiling_reason() {
             return Err(Error::Tiling(format!(
                 "{why}, and a tiled build writes only a .vdb file"
@@ -554,13 +576,13 @@ impl Prepared {
             }
             Kind::Single(s) => {
                 let mut s = *s;
-                let sampled = s.plan.sample_all(&s.model);
+                let sampled = s.plan.sample_all_with(&s.model, progress);
                 let t_sample = s.plan_start.elapsed().as_secs_f64();
                 s.peaks.push(StagePeak::now("sample"));
                 let counters = sampled.counters.clone();
                 let dense = sampled.dense_evaluations;
                 let t2 = Instant::now();
-                let ls = narrow_band(sampled, &NarrowBandOptions::default());
+                let ls = narrow_band_with(sampled, &NarrowBandOptions::default(), progress);
                 let t_ls = t2.elapsed().as_secs_f64();
                 s.peaks.push(StagePeak::now("level_set"));
                 let active = ls.surface().active_voxel_count();
@@ -611,10 +633,22 @@ impl Prepared {
         out: &VdbOptions,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<(BuildStats, Option<Built>), Error> {
+        self.write_vdb_with(path, out, progress, &crate::progress::NoProgress)
+    }
+
+    /// [`Prepared::write_vdb`], reporting the stages of an untiled build (`"sample"`,
+    /// `"level set"`, `"write"`) to `stages`.
+    pub fn write_vdb_with(
+        self,
+        path: &Path,
+        out: &VdbOptions,
+        progress: &mut dyn FnMut(usize, usize),
+        stages: &dyn crate::progress::Progress,
+    ) -> Result<(BuildStats, Option<Built>), Error> {
         let Some(k) = self.tile_blocks() else {
-            let mut built = self.build()?;
+            let mut built = self.build_with(stages)?;
             let t = Instant::now();
-            built.write_vdb(path, out)?;
+            built.write_vdb_with(path, out, stages)?;
             built.stats.timings.write = Some(t.elapsed().as_secs_f64());
             built.stats.peak_rss_after.push(StagePeak::now("write"));
             return Ok((built.stats.clone(), Some(built)));
@@ -626,7 +660,7 @@ impl Prepared {
         let mut s = *s;
         ensure_parent(path)?;
         crate::io::remove_stale_temporaries(path);
-        let writer = TiledWriter::new(path, out.fog, &out.write).map_err(|source| Error::Io {
+        let writer = TiledWriter::new(path, out).map_err(|source| Error::Io {
             path: path.to_path_buf(),
             source,
         })?;

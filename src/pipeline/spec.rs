@@ -32,11 +32,11 @@ impl ModelParams {
     /// first bad file, key or value is the error.
     pub fn murex(&self) -> Result<MurexParams, Error> {
         let mut p = match &self.file {
-            Some(f) => MurexParams::from_ron_file(f).map_err(Error::Params)?,
+            Some(f) => MurexParams::from_ron_file(f)?,
             None => MurexParams::default(),
         };
         for kv in &self.assignments {
-            p.set_assignment(kv).map_err(Error::Params)?;
+            p.set_assignment(kv)?;
         }
         Ok(p)
     }
@@ -130,7 +130,7 @@ impl ModelSpec {
                     let p = params.murex()?;
                     return Ok((
                         name.clone(),
-                        Resolved::Tree(crate::models::murex::murex(&p, *seed)),
+                        Resolved::Tree(crate::models::murex::murex(&p, *seed)?),
                     ));
                 }
                 if !params.is_empty() {

@@ -17,9 +17,9 @@ use glam::IVec3;
 use serde::{Deserialize, Serialize};
 
 use super::{ModelParams, ModelSpec, Resolution, Resolved};
-use crate::blobtree::Model;
+use crate::blobtree::{Aabb, Model};
 use crate::io::vdb::{
-    Assembler, PartError, PartFile, PartWriter, TileMeta, VdbError, WriteOptions,
+    Assembler, PartError, PartFile, PartWriter, TileMeta, VdbError, VdbOptions, WriteOptions,
 };
 use crate::level_set::{NarrowBandOptions, narrow_band};
 use crate::sample::{Counters, DEFAULT_BAND, LevelCounters, Plan, SampleOptions, SubLeaf};
@@ -128,6 +128,14 @@ impl PlanOptions {
             ..WriteOptions::default()
         }
     }
+
+    /// What the `.vdb` file holds and how it is written.
+    pub fn vdb_options(&self) -> VdbOptions {
+        VdbOptions {
+            fog: self.fog,
+            write: self.write_options(),
+        }
+    }
 }
 
 /// One tile of a plan.
@@ -164,6 +172,12 @@ pub struct TilePlan {
     pub cell_count: usize,
     /// The tiles, in file order.
     pub tiles: Vec<PlanTile>,
+    /// The surface box within one voxel (min then max corner) the lattice was laid over,
+    /// covered by the hash, so that each step plans without searching it again (the search
+    /// is most of the serial time). A plan without one is searched for, and refused for its
+    /// hash if it was made before the box was stored: plan again.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface_box: Option<[[f32; 3]; 2]>,
     /// 32 hex digits: FNV-1a (128-bit) of the Whorl version, the model (name, seed,
     /// parameters, and the bytes of its scene and parameter files), the options that fix the
     /// bytes, the voxel size and every tile's blocks.
@@ -336,6 +350,7 @@ fn prepare_tiles(
     resolution: Resolution,
     band: f64,
     sub_leaf: SubLeaf,
+    surface_box: Option<Aabb>,
 ) -> Result<Tiles, super::Error> {
     let (name, resolved) = spec.resolve()?;
     let tree = match resolved {
@@ -355,7 +370,10 @@ fn prepare_tiles(
         Resolution::Voxels(n) => SampleOptions::for_resolution(&model, n, band)?,
     };
     let sample = SampleOptions { sub_leaf, ..sample };
-    let plan = crate::sample::plan(&model, &sample)?;
+    let plan = match surface_box {
+        Some(b) => crate::sample::plan_in_box(&model, &sample, b)?,
+        None => crate::sample::plan(&model, &sample)?,
+    };
     Ok(Tiles {
         name,
         model,
@@ -372,6 +390,7 @@ fn make_plan(
     model: &PlanModel,
     opts: &PlanOptions,
     voxel_size: Option<f64>,
+    surface_box: Option<Aabb>,
 ) -> Result<(TilePlan, Tiles), TilesError> {
     let spec = model.spec()?;
     let sub_leaf = SubLeaf::from_levels(opts.sub_leaf).ok_or_else(|| {
@@ -394,6 +413,7 @@ fn make_plan(
         voxel_size.map_or(resolution, Resolution::VoxelSize),
         opts.band,
         sub_leaf,
+        surface_box,
     )?;
     let name = single.name.clone();
     let cells: Vec<IVec3> = single.plan.cells().collect();
@@ -439,6 +459,11 @@ fn make_plan(
         "voxel size",
         &single.sample.voxel_size.to_bits().to_le_bytes(),
     );
+    let b = single.plan.surface_box();
+    let corners = [b.min.to_array(), b.max.to_array()];
+    for x in corners.iter().flatten() {
+        h.bytes(&x.to_bits().to_le_bytes());
+    }
     for t in &tiles {
         h.field("tile", &(t.cells.len() as u64).to_le_bytes());
         for c in &t.cells {
@@ -458,6 +483,7 @@ fn make_plan(
         estimated_untiled_peak_bytes: crate::tiled::untiled_peak_estimate(&single.plan),
         cell_count: cells.len(),
         tiles,
+        surface_box: Some(corners),
         hash: hash_hex(&h.0.to_be_bytes()),
     };
     Ok((plan, single))
@@ -468,7 +494,7 @@ fn make_plan(
 /// `opts.tile_blocks` blocks (or as many as fit `opts.max_memory`), and hashes what fixes the
 /// output bytes.
 pub fn plan(model: &PlanModel, opts: &PlanOptions) -> Result<TilePlan, TilesError> {
-    Ok(make_plan(model, opts, None)?.0)
+    Ok(make_plan(model, opts, None, None)?.0)
 }
 
 /// Recomputes `plan` with this binary and its model, and refuses when the hash differs.
@@ -485,12 +511,20 @@ fn replan(plan: &TilePlan) -> Result<Tiles, TilesError> {
         ..plan.options.clone()
     };
     let known = plan.voxel_size.is_finite().then_some(plan.voxel_size);
-    let (fresh, single) = make_plan(&plan.model, &opts, known)?;
+    // The stored box (covered by the hash) spares the search; one that is not a box is
+    // ignored, and the plan searched for, which the hash then refuses.
+    let stored = plan
+        .surface_box
+        .filter(|[lo, hi]| (0..3).all(|a| lo[a].is_finite() && hi[a].is_finite() && lo[a] <= hi[a]))
+        .map(|[lo, hi]| Aabb::new(glam::Vec3A::from(lo), glam::Vec3A::from(hi)));
+    let (fresh, single) = make_plan(&plan.model, &opts, known, stored)?;
     // The stored tiles and figures must be the ones the hash covers, too.
     let same = fresh.tiles == plan.tiles
         && fresh.cell_count == plan.cell_count
         && fresh.name == plan.name
-        && fresh.voxel_size.to_bits() == plan.voxel_size.to_bits();
+        && fresh.voxel_size.to_bits() == plan.voxel_size.to_bits()
+        && fresh.surface_box.map(|c| c.map(|v| v.map(f32::to_bits)))
+            == plan.surface_box.map(|c| c.map(|v| v.map(f32::to_bits)));
     if fresh.hash != plan.hash || !same {
         return Err(TilesError::Mismatch {
             plan: plan.hash.clone(),
@@ -898,9 +932,8 @@ pub fn assemble(
     let t2 = Instant::now();
     super::ensure_parent(out)?;
     crate::io::remove_stale_temporaries(out);
-    let opts = plan.options.write_options();
     let mut asm =
-        Assembler::new(out, plan.options.fog, &opts).map_err(|source| TilesError::Io {
+        Assembler::new(out, &plan.options.vdb_options()).map_err(|source| TilesError::Io {
             path: out.to_path_buf(),
             source,
         })?;

@@ -1,23 +1,6 @@
 //! Rendered images: the beauty and the per-pixel layers (AOVs), and their PNG and EXR
-//! writers. Both writers go through [`crate::file::write_atomic`].
-//!
-//! # Layers
-//! Row-major, `y` down, one value per pixel, taken from the ray through the pixel's centre
-//! (the beauty of edge pixels averages supersamples):
-//! - `beauty`: linear RGB, background included;
-//! - `depth`: distance along the centre ray from the eye to the surface, world units;
-//!   `+∞` where the ray misses;
-//! - `normal`: unit world-space normal; `(0, 0, 0)` on misses;
-//! - `part`: part id of the nearest band voxel; [`MISS_PART`] on misses (0 on hits when the
-//!   level set has no part grid);
-//! - `thickness` (when rendered with a thickness grid): the grid's value at the hit; 0 on
-//!   misses.
-//!
-//! # EXR channels
-//! One part, scanlines, ZIP, f32 samples, named by the `layer.channel` convention that
-//! compositors (and Blender's multilayer reader) group into layers: `R`, `G`, `B` (beauty),
-//! `depth.Z`, `normal.X`, `normal.Y`, `normal.Z`, `part.id` (float, −1 on misses) and
-//! `thickness.T` when present.
+//! writers. Both writers go through [`crate::file::write_atomic`]; the layers and EXR
+//! channels are described on [`Image`].
 
 use std::io::{self, Write};
 use std::path::Path;
@@ -31,7 +14,25 @@ use crate::color::{PngStyle, encode_rgb8_png, linear_to_srgb};
 /// The part id stored where a ray misses.
 pub const MISS_PART: i32 = -1;
 
-/// A rendered image with its layers; see the [module docs](self).
+/// A rendered image with its layers.
+///
+/// # Layers
+/// Row-major, `y` down, one value per pixel, taken from the ray through the pixel's centre
+/// (the beauty of edge pixels averages supersamples):
+/// - `beauty`: linear RGB, background included;
+/// - `depth`: distance along the centre ray from the eye to the surface, world units;
+///   `+∞` where the ray misses;
+/// - `normal`: unit world-space normal; `(0, 0, 0)` on misses;
+/// - `part`: part id of the nearest band voxel; [`MISS_PART`] on misses (0 on hits when the
+///   level set has no part grid);
+/// - `thickness` (when rendered with a thickness grid): the grid's value at the hit; 0 on
+///   misses.
+///
+/// # EXR channels
+/// One part, scanlines, ZIP, f32 samples, named by the `layer.channel` convention that
+/// compositors (and Blender's multilayer reader) group into layers: `R`, `G`, `B` (beauty),
+/// `depth.Z`, `normal.X`, `normal.Y`, `normal.Z`, `part.id` (float, −1 on misses) and
+/// `thickness.T` when present.
 #[derive(Clone, Debug)]
 pub struct Image {
     /// Width in pixels.
@@ -136,7 +137,7 @@ impl Image {
         write_srgb8_png(path, self.width, self.height, &self.to_srgb8())
     }
 
-    /// The EXR channels `(name, samples)` in the order listed in the [module docs](self).
+    /// The EXR channels `(name, samples)` in the order listed on [`Image`].
     pub fn exr_channels(&self) -> Vec<(&'static str, Vec<f32>)> {
         let comp = |v: &[[f32; 3]], c: usize| v.iter().map(|p| p[c]).collect::<Vec<f32>>();
         let mut ch = vec![
@@ -155,8 +156,8 @@ impl Image {
         ch
     }
 
-    /// Encodes the beauty and layers as a single-part OpenEXR file (see the
-    /// [module docs](self)) into any seekable writer.
+    /// Encodes the beauty and layers as a single-part OpenEXR file (channels as listed on
+    /// [`Image`]) into any seekable writer.
     pub fn encode_exr<W: Write + std::io::Seek>(&self, w: W) -> Result<(), exr::error::Error> {
         use exr::prelude::*;
         let size = (self.width as usize, self.height as usize);

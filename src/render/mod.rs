@@ -12,10 +12,10 @@
 //!   elevation; it looks at the centre of the box of the inside voxels, from the smallest
 //!   distance at which the corners of the per-leaf inside boxes fill `fill` of the image,
 //!   then re-aims so that their projection is centred.
-//! - **Tracing** ([`trace()`]): trilinear φ, sphere-traced in band leaves, empty space jumped
-//!   by an [`Occupancy`] pyramid of leaf cells (8³ … 4096³ blocks; the tree's own nodes when
+//! - **Tracing** (`trace`): trilinear φ, sphere-traced in band leaves, empty space jumped
+//!   by an `Occupancy` pyramid of leaf cells (8³ … 4096³ blocks; the tree's own nodes when
 //!   the region is too large for one), hits refined to ~10⁻³ voxel.
-//! - **Shading** ([`shade`]): key light (Lambert + soft specular, shadow rays with a
+//! - **Shading** (`shade`): key light (Lambert + soft specular, shadow rays with a
 //!   penumbra), fill and rim lights, sky/ground ambient darkened by ray-traced ambient
 //!   occlusion, albedo from the colour grid, normals from a smoothed gradient of φ; a quiet
 //!   gradient background. Linear RGB throughout; the PNG writer maps to sRGB.
@@ -23,7 +23,7 @@
 //!   and a first beauty (shaded with all its occlusion rays); then pixels whose centre ray
 //!   differs from a neighbour's (hit/miss, a depth jump, a turn of the normal, a shadow edge)
 //!   are re-rendered from `samples²` rays on a grid.
-//! - **Layers** ([`image`]): depth is the distance along the centre ray from the eye (world
+//! - **Layers** (`image`): depth is the distance along the centre ray from the eye (world
 //!   units, +∞ on misses), world normals, part ids, thickness.
 //!
 //! # Guarantees
@@ -54,13 +54,13 @@
 //! assert!(image.is_hit(32, 24) && !image.is_hit(0, 0));
 //! ```
 
-pub mod camera;
+mod camera;
 pub mod chart;
-pub mod image;
-pub mod section;
-pub mod shade;
-pub mod text;
-pub mod trace;
+mod image;
+mod section;
+mod shade;
+mod text;
+mod trace;
 
 use std::path::PathBuf;
 
@@ -68,7 +68,10 @@ use glam::{DVec3, IVec3, Vec3A};
 use rayon::prelude::*;
 
 pub use camera::{Camera, View, fit_distance, fit_distance_points};
-pub use image::{Image, MISS_PART};
+pub use image::{Image, MISS_PART, encode_srgb8_png, write_srgb8_png};
+pub use section::{Plane, SectionSpec, SectionSpecError, centre, section};
+pub use shade::{background, shoulder};
+pub use text::{draw_text, line_height, text_width};
 pub use trace::TraceStats;
 
 use crate::grid::{Accessor, Grid, GridValue, Probe, TileLevel, Transform};
@@ -79,8 +82,8 @@ use trace::{Field, Occupancy, clip, trace, visibility};
 /// Edge of the pixel tiles that the work is split into.
 pub const TILE: u32 = 16;
 
-/// The largest [`Occupancy`] pyramid built (leaf cells of its finest level: 32 MB); larger
-/// regions skip empty space by the tree's nodes alone.
+/// The largest occupancy pyramid (the tracer's empty-space skipping) built, in leaf cells
+/// of its finest level (32 MB); larger regions skip empty space by the tree's nodes alone.
 pub const MAX_OCCUPANCY_CELLS: u64 = 1 << 28;
 
 /// The default material colour where no colour grid is given (linear RGB).
@@ -462,6 +465,16 @@ pub fn render(ls: &LevelSet, opts: &RenderOptions) -> Result<Image, RenderError>
     render_grids(&RenderGrids::level_set(ls), opts)
 }
 
+/// [`render`], reporting the stage `"render"` (a unit per 2D tile of pixels and pass) to
+/// `progress`.
+pub fn render_with(
+    ls: &LevelSet,
+    opts: &RenderOptions,
+    progress: &dyn crate::progress::Progress,
+) -> Result<Image, RenderError> {
+    render_grids_framed_with(&RenderGrids::level_set(ls), opts, None, progress)
+}
+
 /// Renders any level set grid with optional attribute grids (see the module doc).
 pub fn render_grids(grids: &RenderGrids<'_>, opts: &RenderOptions) -> Result<Image, RenderError> {
     render_grids_framed(grids, opts, None)
@@ -474,6 +487,17 @@ pub fn render_grids_framed(
     grids: &RenderGrids<'_>,
     opts: &RenderOptions,
     framing: Option<&Frame>,
+) -> Result<Image, RenderError> {
+    render_grids_framed_with(grids, opts, framing, &crate::progress::NoProgress)
+}
+
+/// [`render_grids_framed`], reporting the stage `"render"` (a unit per tile of pixels and
+/// pass) to `progress`.
+pub fn render_grids_framed_with(
+    grids: &RenderGrids<'_>,
+    opts: &RenderOptions,
+    framing: Option<&Frame>,
+    progress: &dyn crate::progress::Progress,
 ) -> Result<Image, RenderError> {
     opts.validate()?;
     if !grids.transform.is_valid() {
@@ -526,18 +550,22 @@ pub fn render_grids_framed(
         camera: cam,
         stats: TraceStats::default(),
     };
+    let passes = if opts.samples > 1 { 2 } else { 1 };
+    progress.start("render", (passes * tiles_x * tiles_y) as u64);
     // Pass 1: the centre ray of every pixel (the layers, and the beauty where no pixel
     // around it needs supersampling).
     let tiles: Vec<TileOut<PixelOut>> = (0..tiles_x * tiles_y)
         .into_par_iter()
         .map(|t| {
-            ctx.tile(
+            let out = ctx.tile(
                 (t % tiles_x) * TILE,
                 (t / tiles_x) * TILE,
                 w,
                 hgt,
                 Ctx::centre,
-            )
+            );
+            progress.inc(1);
+            out
         })
         .collect();
     let mut key = vec![-1.0f32; n];
@@ -563,7 +591,7 @@ pub fn render_grids_framed(
         let tiles: Vec<TileOut<Option<[f32; 3]>>> = (0..tiles_x * tiles_y)
             .into_par_iter()
             .map(|t| {
-                ctx.tile(
+                let out = ctx.tile(
                     (t % tiles_x) * TILE,
                     (t / tiles_x) * TILE,
                     w,
@@ -571,7 +599,9 @@ pub fn render_grids_framed(
                     |c, lk, x, y| {
                         edge[y as usize * w as usize + x as usize].then(|| c.supersampled(lk, x, y))
                     },
-                )
+                );
+                progress.inc(1);
+                out
             })
             .collect();
         for t in &tiles {
@@ -585,6 +615,7 @@ pub fn render_grids_framed(
             }
         }
     }
+    progress.finish();
     Ok(img)
 }
 

@@ -37,9 +37,23 @@ pub enum SectionSpec {
     Plane(Plane),
 }
 
+/// Why a section value does not parse (each names the value).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SectionSpecError {
+    /// Not an axis and not a list of numbers.
+    #[error("bad section '{0}': expected x, y, z or six numbers px,py,pz,nx,ny,nz")]
+    NotNumbers(String),
+    /// Numbers, but not six finite ones.
+    #[error("bad section '{0}': expected x, y, z or six finite numbers px,py,pz,nx,ny,nz")]
+    NotSixFinite(String),
+    /// The normal is zero.
+    #[error("bad section '{0}': the normal (nx, ny, nz) is zero")]
+    ZeroNormal(String),
+}
+
 impl SectionSpec {
     /// Parses `x`, `y`, `z` or `px,py,pz,nx,ny,nz` (six finite numbers, the normal not zero).
-    pub fn parse(s: &str) -> Result<SectionSpec, String> {
+    pub fn parse(s: &str) -> Result<SectionSpec, SectionSpecError> {
         match s.trim() {
             "x" => return Ok(SectionSpec::Axis(0)),
             "y" => return Ok(SectionSpec::Axis(1)),
@@ -50,19 +64,13 @@ impl SectionSpec {
             .split(',')
             .map(|t| t.trim().parse::<f64>())
             .collect::<Result<_, _>>()
-            .map_err(|_| {
-                format!("bad section '{s}': expected x, y, z or six numbers px,py,pz,nx,ny,nz")
-            })?;
+            .map_err(|_| SectionSpecError::NotNumbers(s.to_string()))?;
         if v.len() != 6 || v.iter().any(|x| !x.is_finite()) {
-            return Err(format!(
-                "bad section '{s}': expected x, y, z or six finite numbers px,py,pz,nx,ny,nz"
-            ));
+            return Err(SectionSpecError::NotSixFinite(s.to_string()));
         }
         let normal = DVec3::new(v[3], v[4], v[5]);
         if normal.length() < 1e-12 {
-            return Err(format!(
-                "bad section '{s}': the normal (nx, ny, nz) is zero"
-            ));
+            return Err(SectionSpecError::ZeroNormal(s.to_string()));
         }
         Ok(SectionSpec::Plane(Plane {
             point: DVec3::new(v[0], v[1], v[2]),
@@ -186,9 +194,16 @@ mod tests {
                 normal: DVec3::new(0.0, 0.0, -1.0)
             }
         );
-        assert!(SectionSpec::parse("w").is_err());
-        assert!(SectionSpec::parse("0,0,0,0,0,0").is_err());
-        assert!(SectionSpec::parse("1,2,3").is_err());
-        assert!(SectionSpec::parse("0,0,nan,1,0,0").is_err());
+        let bad = |s: &str| SectionSpec::parse(s).unwrap_err();
+        assert_eq!(bad("w"), SectionSpecError::NotNumbers("w".into()));
+        assert!(matches!(
+            bad("0,0,0,0,0,0"),
+            SectionSpecError::ZeroNormal(_)
+        ));
+        assert!(matches!(bad("1,2,3"), SectionSpecError::NotSixFinite(_)));
+        assert!(matches!(
+            bad("0,0,nan,1,0,0"),
+            SectionSpecError::NotSixFinite(_)
+        ));
     }
 }

@@ -187,11 +187,6 @@ impl Occupancy {
         Some(Occupancy { base, levels })
     }
 
-    /// Heap bytes.
-    pub fn mem_bytes(&self) -> usize {
-        self.levels.iter().map(|l| l.bits.len() * 8).sum()
-    }
-
     #[inline(always)]
     fn cell(&self, voxel: IVec3) -> Cell {
         let c = (voxel >> 3_i32) - self.base;
@@ -276,11 +271,6 @@ impl<'a> Field<'a> {
             empty_at: empty_at(bg),
             band: (bg as f64 / h) as f32,
         }
-    }
-
-    /// The band's half width in voxels.
-    pub fn band(&self) -> f32 {
-        self.band
     }
 
     /// The leaf or tile at leaf origin `o`.
@@ -413,6 +403,19 @@ pub fn empty_at(bg: f32) -> f32 {
     bg * (1.0 - 1e-4)
 }
 
+/// The march's next parameter `next` after `t`, or the next `f32` above `t` when the step
+/// was lost to rounding (far from the origin a step below the precision of `t` would leave
+/// the ray where it is until the step limit: each ray then cost the limit, not its length).
+#[inline]
+fn advance(t: f32, next: f32) -> f32 {
+    if next > t || !(t > 0.0 && t.is_finite()) {
+        next
+    } else {
+        // The next f32 up (`f32::next_up` is newer than the crate's MSRV).
+        f32::from_bits(t.to_bits() + 1)
+    }
+}
+
 /// Parameter where the ray `o + t d` leaves the box `[origin, origin + dim]`.
 #[inline]
 fn exit(o: Vec3A, d: Vec3A, origin: IVec3, dim: i32) -> f32 {
@@ -446,7 +449,7 @@ pub fn trace(
         match f.cell(base) {
             Cell::Empty { origin, dim, level } => {
                 st.skips[level] += 1;
-                t = exit(o, d, origin, dim).max(t) + SKIP_EPS;
+                t = advance(t, exit(o, d, origin, dim).max(t) + SKIP_EPS);
                 prev = None;
                 continue;
             }
@@ -461,7 +464,7 @@ pub fn trace(
             });
         }
         prev = Some((t, phi));
-        t += (phi * STEP).max(MIN_STEP);
+        t = advance(t, t + (phi * STEP).max(MIN_STEP));
     }
     None
 }
@@ -539,7 +542,7 @@ pub fn visibility(
         match f.cell(base) {
             Cell::Empty { origin, dim, level } => {
                 st.skips[level] += 1;
-                t = exit(o, d, origin, dim).max(t) + SKIP_EPS;
+                t = advance(t, exit(o, d, origin, dim).max(t) + SKIP_EPS);
                 continue;
             }
             Cell::Sample => {}
@@ -553,7 +556,7 @@ pub fn visibility(
         if w > 0.0 {
             vis = vis.min(phi / w);
         }
-        t += (phi * STEP).max(MIN_STEP * 4.0);
+        t = advance(t, t + (phi * STEP).max(MIN_STEP * 4.0));
     }
     let v = vis.clamp(0.0, 1.0);
     v * v * (3.0 - 2.0 * v)

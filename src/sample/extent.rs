@@ -1,10 +1,20 @@
 //! The bounding box of a model's surface (of the set f ≥ iso), found by branch and bound on
 //! interval bounds: per axis and direction, a depth-first search that visits the most extreme
-//! cells first and skips cells that cannot improve the extreme found so far.
+//! cells first and skips cells that cannot improve the extreme found so far. The six
+//! searches run in parallel.
+//!
+//! The tolerance enters a search only through the size test that stops the subdivision, so
+//! a search also returns the range of tolerances that would stop at exactly the same cells
+//! (the largest cell side it stopped at, the smallest it went past); the model remembers
+//! the box with that range. The several boxes a build asks for (the coarse one, the
+//! resolution's, the report's at 1/8 voxel, the plan's at one voxel) are so searched at most
+//! once each, and the resolution's and the report's, whose tolerances differ by a fraction of
+//! a per cent, are almost always one search: the same box, bit for bit, as searching again.
 
 use std::rc::Rc;
 
 use glam::Vec3A;
+use rayon::prelude::*;
 
 use crate::blobtree::{Aabb, ISO, Model, Program};
 
@@ -32,20 +42,48 @@ pub fn surface_box(model: &Model, tol: f32) -> Option<Aabb> {
     search(model, &support, tol.max(floor))
 }
 
+/// The box of the six extremes at `tol` (`support` is the model's), remembered by the model
+/// with the tolerances that give the same search (see the module doc).
 fn search(model: &Model, support: &Aabb, tol: f32) -> Option<Aabb> {
-    let mut lo = Vec3A::ZERO;
-    let mut hi = Vec3A::ZERO;
-    for axis in 0..3 {
-        lo[axis] = extreme(model, support, axis, false, tol)?;
-        hi[axis] = extreme(model, support, axis, true, tol)?;
-    }
-    Some(Aabb::new(lo, hi))
+    model.memo_box(tol, || {
+        // Each extreme is its own search, independent of the others: the same values in
+        // any order and on any thread.
+        let ends: Vec<Extreme> = (0..6)
+            .into_par_iter()
+            .map(|k| extreme(model, support, k / 2, k % 2 == 1, tol))
+            .collect();
+        let below = ends
+            .iter()
+            .map(|e| e.below)
+            .fold(f32::NEG_INFINITY, f32::max);
+        let above = ends.iter().map(|e| e.above).fold(f32::INFINITY, f32::min);
+        let found = (|| {
+            let mut lo = Vec3A::ZERO;
+            let mut hi = Vec3A::ZERO;
+            for axis in 0..3 {
+                lo[axis] = ends[2 * axis].value?;
+                hi[axis] = ends[2 * axis + 1].value?;
+            }
+            Some(Aabb::new(lo, hi))
+        })();
+        (found, below, above)
+    })
 }
 
-fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> Option<f32> {
+/// One extreme of the surface, and the tolerances `[below, above)` that give the same search.
+struct Extreme {
+    value: Option<f32>,
+    /// The largest cell side the size test stopped at (−∞ if none).
+    below: f32,
+    /// The smallest cell side the size test subdivided (+∞ if none).
+    above: f32,
+}
+
+fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> Extreme {
     let far = |b: &Aabb| if max { b.max[axis] } else { b.min[axis] };
     let better = |a: f32, b: f32| if max { a > b } else { a < b };
     let mut best: Option<f32> = None;
+    let (mut below, mut above) = (f32::NEG_INFINITY, f32::INFINITY);
     // Children share their parent's pruned program.
     let mut stack: Vec<(Aabb, Rc<Program>)> = vec![(*support, Rc::new(model.program().clone()))];
     while let Some((cell, prog)) = stack.pop() {
@@ -68,8 +106,20 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> O
             .map(|a| 1 << a)
             .sum();
         // A cell wholly inside reaches its far face (as its most extreme sub-cell would): no
-        // need to subdivide it.
-        if iv.lo > ISO || (cell.max - cell.min).max_element() <= tol || mask == 0 {
+        // need to subdivide it. The size test is the only use of `tol`: its outcomes bound
+        // the tolerances that search the same way.
+        let inside = iv.lo > ISO;
+        let small = !inside && {
+            let side = (cell.max - cell.min).max_element();
+            if side <= tol {
+                below = below.max(side);
+                true
+            } else {
+                above = above.min(side);
+                false
+            }
+        };
+        if inside || small || mask == 0 {
             best = Some(far(&cell));
             continue;
         }
@@ -102,7 +152,11 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> O
             stack.push((k, Rc::clone(&child_prog)));
         }
     }
-    best
+    Extreme {
+        value: best,
+        below,
+        above,
+    }
 }
 
 #[cfg(test)]
@@ -124,5 +178,58 @@ mod tests {
             b.max.x >= 1.25 && b.max.x < 1.252 && b.max.y >= 0.25 && b.max.y < 0.252,
             "{b:?}"
         );
+    }
+
+    /// The box of six plain searches at `tol` after `surface_box`'s clamps, never remembered.
+    fn plain_box(m: &Model, tol: f32) -> [u32; 6] {
+        let support = m.support();
+        let reach = support.min.abs().max(support.max.abs()).max_element();
+        let side = (support.max - support.min).max_element();
+        let mut coarse = [0.0f32; 6];
+        for (k, c) in coarse.iter_mut().enumerate() {
+            *c = extreme(m, &support, k / 2, k % 2 == 1, side / 256.0)
+                .value
+                .unwrap();
+        }
+        let coarse_side = (0..3)
+            .map(|a| coarse[2 * a + 1] - coarse[2 * a])
+            .fold(0.0f32, f32::max);
+        let t = tol
+            .max(4.0 * reach * f32::EPSILON)
+            .max(coarse_side / (1 << 18) as f32);
+        std::array::from_fn(|k| {
+            extreme(m, &support, k / 2, k % 2 == 1, t)
+                .value
+                .unwrap()
+                .to_bits()
+        })
+    }
+
+    /// What a build asks for (the resolution's box, the report's at 1/8 voxel, the plan's at
+    /// one voxel) costs at most one search per range of equivalent tolerances, and every
+    /// remembered box is, bit for bit, the one plain searches give.
+    #[test]
+    fn remembered_boxes_are_the_searched_ones() {
+        let m = Model::compile(&builtin("helix-200").unwrap()).unwrap();
+        let o = crate::sample::SampleOptions::for_resolution(&m, 200, 3.0).unwrap();
+        let tol = (o.voxel_size / 8.0) as f32;
+        crate::sample::model_box(&m, tol).unwrap();
+        crate::sample::plan(&m, &o).unwrap();
+        // The coarse search, the resolution's and the report's (one search unless a cell
+        // side lies between their tolerances), the plan's.
+        let n = m.boxes_searched();
+        assert!((3..=4).contains(&n), "{n} searches");
+        crate::sample::plan(&m, &o).unwrap();
+        assert_eq!(m.boxes_searched(), n);
+        // Tolerances within ±10 %: at most two ranges (cell sides halve), each box exact.
+        let fresh = Model::compile(&builtin("helix-200").unwrap()).unwrap();
+        for k in 0..9 {
+            let t = tol * (0.9 + 0.025 * k as f32);
+            let b = surface_box(&fresh, t).unwrap();
+            let got: [u32; 6] =
+                std::array::from_fn(|i| if i % 2 == 0 { b.min } else { b.max }[i / 2].to_bits());
+            assert_eq!(got, plain_box(&fresh, t), "tolerance {t}");
+        }
+        assert!(fresh.boxes_searched() <= 3, "{}", fresh.boxes_searched());
     }
 }

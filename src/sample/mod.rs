@@ -187,12 +187,20 @@ pub struct Plan {
     coarse: octree::Coarse,
     options: SampleOptions,
     dense_evaluations: u64,
+    surface_box: Aabb,
 }
 
 /// The serial phase of [`sample`].
 pub fn plan(model: &Model, opts: &SampleOptions) -> Result<Plan, SampleError> {
+    let b = model_box(model, opts.voxel_size as f32)?;
+    plan_in_box(model, opts, b)
+}
+
+/// [`plan`] with the surface box at one voxel's tolerance already known: `b` must be
+/// [`Plan::surface_box`] of a [`plan`] of the same model and options (as a distributed plan
+/// stores it), which this does not search again; then the plan is the same.
+pub fn plan_in_box(model: &Model, opts: &SampleOptions, b: Aabb) -> Result<Plan, SampleError> {
     let h = opts.voxel_size;
-    let b = model_box(model, h as f32)?;
     // Refuse before allocating: more voxels along the box than `--res` allows.
     let side = (b.max - b.min).max_element() as f64 / h;
     if side > MAX_VOXELS_PER_SIDE as f64 {
@@ -237,6 +245,7 @@ pub fn plan(model: &Model, opts: &SampleOptions) -> Result<Plan, SampleError> {
         coarse,
         options: *opts,
         dense_evaluations: dense.min(u64::MAX as f64) as u64,
+        surface_box: b,
     })
 }
 
@@ -251,6 +260,11 @@ impl Plan {
         &self.options
     }
 
+    /// The surface box (within one voxel) the lattice was laid over.
+    pub fn surface_box(&self) -> Aabb {
+        self.surface_box
+    }
+
     /// The counters of the serial phase alone.
     pub fn coarse_counters(&self) -> &Counters {
         &self.coarse.counters
@@ -262,7 +276,17 @@ impl Plan {
     }
 
     /// Samples every cell: the result of [`sample`].
-    pub fn sample_all(mut self, model: &Model) -> Sampled {
+    pub fn sample_all(self, model: &Model) -> Sampled {
+        self.sample_all_with(model, &crate::progress::NoProgress)
+    }
+
+    /// [`Plan::sample_all`], reporting to `progress` the stage `"sample"` with a unit per
+    /// straddling 128³ cell.
+    pub fn sample_all_with(
+        mut self,
+        model: &Model,
+        progress: &dyn crate::progress::Progress,
+    ) -> Sampled {
         let jobs: Vec<octree::CellJob<'_>> = self
             .coarse
             .work
@@ -273,7 +297,9 @@ impl Plan {
                 clip: None,
             })
             .collect();
-        let fine = octree::descend_fine(model, &self.lat, &jobs);
+        progress.start("sample", jobs.len() as u64);
+        let fine = octree::descend_fine(model, &self.lat, &jobs, progress);
+        progress.finish();
         drop(jobs);
         let mut counters = self.coarse.counters.clone();
         counters.add(&fine.counters);
@@ -331,7 +357,7 @@ impl Plan {
                 clip: Some(blocks),
             });
         }
-        let fine = octree::descend_fine(model, &self.lat, &jobs);
+        let fine = octree::descend_fine(model, &self.lat, &jobs, &crate::progress::NoProgress);
         self.finish(fine.leaves, &fine.tiles, fine.counters)
     }
 

@@ -146,7 +146,12 @@ pub(crate) struct CellJob<'a> {
 }
 
 /// The parallel phase over `jobs`: results merged in the order of `jobs`.
-pub(crate) fn descend_fine(model: &Model, lat: &Lattice, jobs: &[CellJob<'_>]) -> Region {
+pub(crate) fn descend_fine(
+    model: &Model,
+    lat: &Lattice,
+    jobs: &[CellJob<'_>],
+    progress: &dyn crate::progress::Progress,
+) -> Region {
     let parts: Vec<Region> = jobs
         .par_iter()
         .map(|job| {
@@ -174,6 +179,7 @@ pub(crate) fn descend_fine(model: &Model, lat: &Lattice, jobs: &[CellJob<'_>]) -
                 r.counters.primitive_evaluations += ev.primitive_evaluations;
                 r.counters.supporting_primitives += ev.supporting_primitives;
             }
+            progress.inc(1);
             r
         })
         .collect();

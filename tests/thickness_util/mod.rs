@@ -4,16 +4,17 @@
 #![allow(dead_code)]
 
 use glam::DVec3;
-use whorl::blobtree::{Model, Node};
+use whorl::blobtree::Node;
+use whorl::level_set::LevelSet;
 use whorl::level_set::thickness::{Thickness, ThicknessOptions, thickness};
-use whorl::level_set::{LevelSet, narrow_band};
-use whorl::sample::{SampleOptions, sample};
+use whorl::{BuildOptions, ModelSpec};
 
 /// The level set of `tree` at `res` voxels along its longest side, band 3.
 pub fn level_set(tree: &Node, res: u32) -> LevelSet {
-    let model = Model::compile(tree).unwrap();
-    let opts = SampleOptions::for_resolution(&model, res, 3.0).unwrap();
-    narrow_band(sample(&model, &opts).unwrap(), &Default::default())
+    let spec = ModelSpec::node("test", tree.clone());
+    whorl::build(&spec, &BuildOptions::at_resolution(res).band(3.0))
+        .unwrap()
+        .into_level_set()
 }
 
 /// The spherical shell r1 < |p| < r2.

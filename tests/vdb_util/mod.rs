@@ -8,10 +8,10 @@ use whorl::level_set::LevelSet;
 
 /// The level set of a built-in model at `res` voxels along its longest side, band 3.
 pub fn level_set(model: &str, res: u32) -> LevelSet {
-    let model = whorl::blobtree::Model::compile(&whorl::models::builtin(model).unwrap()).unwrap();
-    let opts = whorl::sample::SampleOptions::for_resolution(&model, res, 3.0).unwrap();
-    let s = whorl::sample::sample(&model, &opts).unwrap();
-    whorl::level_set::narrow_band(s, &Default::default())
+    let opts = whorl::BuildOptions::at_resolution(res).band(3.0);
+    whorl::build(&whorl::ModelSpec::builtin(model), &opts)
+        .unwrap()
+        .into_level_set()
 }
 
 /// A value's bits, for exact comparison (NaN equals itself, −0 differs from +0).

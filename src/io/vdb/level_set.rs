@@ -13,16 +13,26 @@ use crate::grid::{LevelSet, LevelSetError, LevelSetParts};
 /// The name of the fog volume grid.
 pub const FOG_NAME: &str = "density";
 
+/// What goes into a level set's `.vdb` file besides its `surface`, `color` and `part`
+/// grids, and how it is written.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VdbOptions {
+    /// Also write the `density` fog volume.
+    pub fog: bool,
+    /// The writer's options (half floats, compression).
+    pub write: WriteOptions,
+}
+
 /// The fog density of a level set (the conversion lives with the level-set operations:
 /// `ops::sdf_to_fog`).
 pub use crate::grid::ops::fog::density_from_level_set;
 
 /// The grids of a level set, all with the transform `UniformScaleMap(h)` (voxel `(i, j, k)`
 /// at `(i, j, k)·h`): `surface` (level set, float), `color` (vec3s, `vector_type`
-/// `invariant`), `part` (int32) and, with `fog`, `density` (fog volume, float; see
-/// [`density_from_level_set`]). The grids are copied; [`write_level_set`] writes without
+/// `invariant`), `part` (int32) and, with [`VdbOptions::fog`], `density` (fog volume, float;
+/// see [`density_from_level_set`]). The grids are copied; [`write_level_set`] writes without
 /// copying.
-pub fn level_set_grids(ls: &LevelSet, fog: bool) -> Vec<VdbGrid> {
+pub fn level_set_grids(ls: &LevelSet, opts: &VdbOptions) -> Vec<VdbGrid> {
     let t = VdbTransform::Uniform(ls.transform());
     let mut grids = vec![
         VdbGrid::new(
@@ -44,7 +54,7 @@ pub fn level_set_grids(ls: &LevelSet, fog: bool) -> Vec<VdbGrid> {
             GridData::Int(ls.part().clone()),
         ),
     ];
-    if fog {
+    if opts.fog {
         grids.push(VdbGrid::new(
             FOG_NAME,
             GridClass::FogVolume,
@@ -83,15 +93,21 @@ fn level_set_refs<'a>(ls: &'a LevelSet, density: Option<&'a Grid<f32>>) -> Vec<V
 
 /// Writes the grids of [`level_set_grids`] to `path` (atomically) without copying the
 /// level set's grids.
-pub fn write_level_set(
+pub fn write_level_set(path: &Path, ls: &LevelSet, opts: &VdbOptions) -> Result<(), VdbError> {
+    write_level_set_with(path, ls, opts, &crate::progress::NoProgress)
+}
+
+/// [`write_level_set`], reporting the stage `"write"` (a unit per leaf of every grid) to
+/// `progress`.
+pub fn write_level_set_with(
     path: &Path,
     ls: &LevelSet,
-    fog: bool,
-    opts: &WriteOptions,
+    opts: &VdbOptions,
+    progress: &dyn crate::progress::Progress,
 ) -> Result<(), VdbError> {
-    let density = fog.then(|| density_from_level_set(ls.surface()));
+    let density = opts.fog.then(|| density_from_level_set(ls.surface()));
     let grids = level_set_refs(ls, density.as_ref());
-    write_refs(path, &grids, opts)
+    super::write_refs_with(path, &grids, &opts.write, progress)
 }
 
 /// A tiled [`write_level_set`]: the level set arrives in parts, each a set of whole
@@ -111,8 +127,9 @@ pub struct TiledWriter {
 }
 
 impl TiledWriter {
-    /// A writer of `path` (written with `opts`; with `fog`, a `density` grid too).
-    pub fn new(path: &Path, fog: bool, opts: &WriteOptions) -> std::io::Result<TiledWriter> {
+    /// A writer of `path` (with [`VdbOptions::fog`], a `density` grid too).
+    pub fn new(path: &Path, vdb: &VdbOptions) -> std::io::Result<TiledWriter> {
+        let (fog, opts) = (vdb.fog, &vdb.write);
         let dir = crate::io::temporary_folder(path);
         let name = path.file_name().ok_or_else(|| {
             std::io::Error::new(

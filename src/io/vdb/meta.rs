@@ -111,26 +111,25 @@ impl MetaValue {
     }
 
     /// Decodes a value of type `type_name` from exactly `bytes`; `Err` says why not.
-    pub fn from_bytes(type_name: &str, bytes: &[u8]) -> Result<MetaValue, String> {
-        fn fixed<const N: usize>(type_name: &str, bytes: &[u8]) -> Result<[u8; N], String> {
-            bytes.try_into().map_err(|_| {
-                format!(
-                    "a {type_name} value has {N} bytes, this one {}",
-                    bytes.len()
-                )
-            })
+    pub fn from_bytes(type_name: &str, bytes: &[u8]) -> Result<MetaValue, MetaSizeError> {
+        let size_error = |expected: usize| MetaSizeError {
+            type_name: type_name.to_string(),
+            expected,
+            got: bytes.len(),
+        };
+        fn fixed<const N: usize>(
+            bytes: &[u8],
+            size_error: impl Fn(usize) -> MetaSizeError,
+        ) -> Result<[u8; N], MetaSizeError> {
+            bytes.try_into().map_err(|_| size_error(N))
         }
         fn words<const N: usize, const K: usize, T>(
-            type_name: &str,
             bytes: &[u8],
+            size_error: impl Fn(usize) -> MetaSizeError,
             f: impl Fn([u8; K]) -> T,
-        ) -> Result<[T; N], String> {
+        ) -> Result<[T; N], MetaSizeError> {
             if bytes.len() != N * K {
-                return Err(format!(
-                    "a {type_name} value has {} bytes, this one {}",
-                    N * K,
-                    bytes.len()
-                ));
+                return Err(size_error(N * K));
             }
             Ok(std::array::from_fn(|i| {
                 let mut a = [0u8; K];
@@ -140,22 +139,34 @@ impl MetaValue {
         }
         Ok(match type_name {
             "string" => MetaValue::String(String::from_utf8_lossy(bytes).into_owned()),
-            "bool" => MetaValue::Bool(fixed::<1>(type_name, bytes)?[0] != 0),
-            "int32" => MetaValue::Int32(i32::from_le_bytes(fixed(type_name, bytes)?)),
-            "int64" => MetaValue::Int64(i64::from_le_bytes(fixed(type_name, bytes)?)),
-            "float" => MetaValue::Float(f32::from_le_bytes(fixed(type_name, bytes)?)),
-            "double" => MetaValue::Double(f64::from_le_bytes(fixed(type_name, bytes)?)),
-            "vec3i" => MetaValue::Vec3i(words::<3, 4, _>(type_name, bytes, i32::from_le_bytes)?),
-            "vec3s" => MetaValue::Vec3s(words::<3, 4, _>(type_name, bytes, f32::from_le_bytes)?),
-            "vec3d" => MetaValue::Vec3d(words::<3, 8, _>(type_name, bytes, f64::from_le_bytes)?),
-            "mat4s" => MetaValue::Mat4s(words::<16, 4, _>(type_name, bytes, f32::from_le_bytes)?),
-            "mat4d" => MetaValue::Mat4d(words::<16, 8, _>(type_name, bytes, f64::from_le_bytes)?),
+            "bool" => MetaValue::Bool(fixed::<1>(bytes, size_error)?[0] != 0),
+            "int32" => MetaValue::Int32(i32::from_le_bytes(fixed(bytes, size_error)?)),
+            "int64" => MetaValue::Int64(i64::from_le_bytes(fixed(bytes, size_error)?)),
+            "float" => MetaValue::Float(f32::from_le_bytes(fixed(bytes, size_error)?)),
+            "double" => MetaValue::Double(f64::from_le_bytes(fixed(bytes, size_error)?)),
+            "vec3i" => MetaValue::Vec3i(words::<3, 4, _>(bytes, size_error, i32::from_le_bytes)?),
+            "vec3s" => MetaValue::Vec3s(words::<3, 4, _>(bytes, size_error, f32::from_le_bytes)?),
+            "vec3d" => MetaValue::Vec3d(words::<3, 8, _>(bytes, size_error, f64::from_le_bytes)?),
+            "mat4s" => MetaValue::Mat4s(words::<16, 4, _>(bytes, size_error, f32::from_le_bytes)?),
+            "mat4d" => MetaValue::Mat4d(words::<16, 8, _>(bytes, size_error, f64::from_le_bytes)?),
             _ => MetaValue::Other {
                 type_name: type_name.to_string(),
                 bytes: bytes.to_vec(),
             },
         })
     }
+}
+
+/// A metadata value of a fixed-size type whose byte count is wrong.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("a {type_name} value has {expected} bytes, this one {got}")]
+pub struct MetaSizeError {
+    /// The value's type name (`int32`, `vec3d`, …).
+    pub type_name: String,
+    /// The bytes a value of that type has.
+    pub expected: usize,
+    /// The bytes this one has.
+    pub got: usize,
 }
 
 impl fmt::Display for MetaValue {

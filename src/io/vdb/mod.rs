@@ -49,17 +49,18 @@ use std::path::Path;
 use crate::grid::Grid;
 
 pub use level_set::{
-    FOG_NAME, LevelSetFile, LevelSetReadError, Select, TiledWriter, density_from_level_set,
-    level_set_from_file, level_set_grids, read_level_set, write_grids, write_level_set,
+    FOG_NAME, LevelSetFile, LevelSetReadError, Select, TiledWriter, VdbOptions,
+    density_from_level_set, level_set_from_file, level_set_grids, read_level_set, write_grids,
+    write_level_set, write_level_set_with,
 };
-pub use meta::MetaValue;
+pub use meta::{MetaSizeError, MetaValue};
 pub use read::{read, read_bytes};
 pub use tiled_part::{
     Assembler, MAX_STATS_WORDS, PART_END, PART_HEADER_LEN, PART_MAGIC, PART_TRAILER_LEN,
     PART_VERSION, PartError, PartFile, PartHeader, PartWriter, TileMeta,
 };
-pub use transform::VdbTransform;
-pub use write::{write, write_bytes, write_refs, write_to};
+pub use transform::{TransformError, VdbTransform};
+pub use write::{write, write_bytes, write_refs, write_refs_with, write_to};
 
 /// The file format version Whorl writes (OpenVDB's `OPENVDB_FILE_VERSION_MULTIPASS_IO`).
 pub const FILE_VERSION: u32 = 224;

@@ -565,8 +565,10 @@ pub struct Assembler {
 }
 
 impl Assembler {
-    /// An assembler of `path` with the parts' options (`opts.half` and `fog` must be theirs).
-    pub fn new(path: &Path, fog: bool, opts: &WriteOptions) -> io::Result<Assembler> {
+    /// An assembler of `path` with the parts' options (the half floats and the fog must be
+    /// theirs).
+    pub fn new(path: &Path, vdb: &super::VdbOptions) -> io::Result<Assembler> {
+        let (fog, opts) = (vdb.fog, &vdb.write);
         let dir = crate::io::temporary_folder(path);
         let name = path.file_name().ok_or_else(|| {
             io::Error::new(

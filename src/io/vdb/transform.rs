@@ -16,6 +16,23 @@ use super::cursor::Cursor;
 use super::meta::write_string;
 use crate::grid::Transform;
 
+/// Why a transform cannot be written or used ([`VdbTransform::validate`]).
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum TransformError {
+    /// An entry of the matrix is not finite.
+    #[error("the transform has a non-finite entry")]
+    NonFinite,
+    /// A uniform transform's voxel size is not positive.
+    #[error("the voxel size {0} is not positive")]
+    VoxelSize(f64),
+    /// The linear part has no inverse.
+    #[error("the transform is singular")]
+    Singular,
+    /// An affine matrix whose last column is not (0, 0, 0, 1).
+    #[error("the affine matrix's last column is not (0, 0, 0, 1)")]
+    LastColumn,
+}
+
 /// The index-to-world map of a grid in a `.vdb` file.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum VdbTransform {
@@ -122,25 +139,25 @@ impl VdbTransform {
     }
 
     /// Why this transform cannot be written or used, if it cannot.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), TransformError> {
         let m = self.matrix();
         if m.iter().any(|v| !v.is_finite()) {
-            return Err("the transform has a non-finite entry".into());
+            return Err(TransformError::NonFinite);
         }
         if let VdbTransform::Uniform(t) = self
             && (t.voxel_size.is_nan() || t.voxel_size <= 0.0)
         {
-            return Err(format!("the voxel size {} is not positive", t.voxel_size));
+            return Err(TransformError::VoxelSize(t.voxel_size));
         }
         let det = m[0] * (m[5] * m[10] - m[6] * m[9]) - m[1] * (m[4] * m[10] - m[6] * m[8])
             + m[2] * (m[4] * m[9] - m[5] * m[8]);
         if det == 0.0 || !det.is_finite() {
-            return Err("the transform is singular".into());
+            return Err(TransformError::Singular);
         }
         if matches!(self, VdbTransform::Affine { .. })
             && (m[3] != 0.0 || m[7] != 0.0 || m[11] != 0.0 || m[15] != 1.0)
         {
-            return Err("the affine matrix's last column is not (0, 0, 0, 1)".into());
+            return Err(TransformError::LastColumn);
         }
         Ok(())
     }

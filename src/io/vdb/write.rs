@@ -15,6 +15,7 @@ use super::{
 use glam::IVec3;
 
 use crate::grid::{Grid, LEAF_SIZE};
+use crate::progress::{NoProgress, Progress};
 
 /// The library version written in the header: the OpenVDB release whose format Whorl
 /// follows (readers use it only for messages).
@@ -49,8 +50,19 @@ pub fn write_refs(
     grids: &[VdbGridRef<'_>],
     opts: &WriteOptions,
 ) -> Result<(), VdbError> {
+    write_refs_with(path, grids, opts, &NoProgress)
+}
+
+/// [`write_refs`], reporting the stage `"write"` (a unit per leaf of every grid) to
+/// `progress`.
+pub fn write_refs_with(
+    path: &Path,
+    grids: &[VdbGridRef<'_>],
+    opts: &WriteOptions,
+    progress: &dyn Progress,
+) -> Result<(), VdbError> {
     validate(grids)?;
-    crate::io::write_atomic(path, |w| write_unchecked(w, grids, opts))?;
+    crate::io::write_atomic(path, |w| write_parts(w, grids, opts, None, progress))?;
     Ok(())
 }
 
@@ -75,12 +87,10 @@ pub fn write_to<W: Write + Seek>(
 /// Checks what a writer cannot write.
 fn validate(grids: &[VdbGridRef<'_>]) -> Result<(), VdbError> {
     for g in grids {
-        g.transform
-            .validate()
-            .map_err(|what| VdbError::InvalidGrid {
-                grid: g.name.to_string(),
-                what,
-            })?;
+        g.transform.validate().map_err(|e| VdbError::InvalidGrid {
+            grid: g.name.to_string(),
+            what: e.to_string(),
+        })?;
         if u32::try_from(g.name.len()).is_err() {
             return Err(VdbError::InvalidGrid {
                 grid: g.name.chars().take(40).collect(),
@@ -153,7 +163,7 @@ fn write_unchecked<W: Write + Seek>(
     grids: &[VdbGridRef<'_>],
     opts: &WriteOptions,
 ) -> io::Result<()> {
-    write_parts(w, grids, opts, None)
+    write_parts(w, grids, opts, None, &NoProgress)
 }
 
 /// The whole file, grids already validated; with `spilled` (one per grid), each grid's
@@ -163,7 +173,21 @@ fn write_parts<W: Write + Seek>(
     grids: &[VdbGridRef<'_>],
     opts: &WriteOptions,
     mut spilled: Option<&mut [Spilled]>,
+    progress: &dyn Progress,
 ) -> io::Result<()> {
+    // Spilled grids' buffers are copied, not encoded: only whole grids are counted.
+    let leaves: usize = match spilled {
+        Some(_) => 0,
+        None => grids
+            .iter()
+            .map(|g| match g.data {
+                GridDataRef::Float(t) => t.leaf_count(),
+                GridDataRef::Vec3(t) => t.leaf_count(),
+                GridDataRef::Int(t) => t.leaf_count(),
+            })
+            .sum(),
+    };
+    progress.start("write", leaves as u64);
     let base = w.stream_position()?;
     let mut out = Out {
         w,
@@ -187,14 +211,16 @@ fn write_parts<W: Write + Seek>(
     for (k, (g, unique)) in grids.iter().zip(&names).enumerate() {
         let sp = spilled.as_deref_mut().map(|s| &mut s[k]);
         match g.data {
-            GridDataRef::Float(t) => write_grid(o, g, unique, t, opts, &mut buf, sp)?,
-            GridDataRef::Vec3(t) => write_grid(o, g, unique, t, opts, &mut buf, sp)?,
-            GridDataRef::Int(t) => write_grid(o, g, unique, t, opts, &mut buf, sp)?,
+            GridDataRef::Float(t) => write_grid(o, g, unique, t, opts, &mut buf, sp, progress)?,
+            GridDataRef::Vec3(t) => write_grid(o, g, unique, t, opts, &mut buf, sp, progress)?,
+            GridDataRef::Int(t) => write_grid(o, g, unique, t, opts, &mut buf, sp, progress)?,
         }
     }
     let uuid = uuid_string(out.hash);
     out.patch(UUID_OFFSET, uuid.as_bytes())?;
-    out.flush()
+    out.flush()?;
+    progress.finish();
+    Ok(())
 }
 
 /// OpenVDB's unique names: a name used more than once, or empty, gets `\x1e<n>`.
@@ -250,6 +276,7 @@ fn sorted_unique<'a>(
 }
 
 /// One grid: descriptor, then its data.
+#[allow(clippy::too_many_arguments)]
 fn write_grid<W: Write + Seek, T: VdbValue>(
     o: &mut Out<'_, W>,
     g: &VdbGridRef<'_>,
@@ -258,6 +285,7 @@ fn write_grid<W: Write + Seek, T: VdbValue>(
     opts: &WriteOptions,
     buf: &mut EncodeBuffers,
     spilled: Option<&mut Spilled>,
+    progress: &dyn Progress,
 ) -> io::Result<()> {
     let half = opts.half && T::IS_REAL;
     let flags = opts.compression.flags();
@@ -288,7 +316,7 @@ fn write_grid<W: Write + Seek, T: VdbValue>(
             s.buffers.seek(SeekFrom::Start(0))?;
             io::copy(&mut s.buffers, o)?;
         }
-        None => write_buffers(o, grid, flags, half, buf)?,
+        None => write_buffers(o, grid, flags, half, buf, progress)?,
     }
     let end_pos = o.pos;
     let mut offsets = [0u8; 24];
@@ -571,7 +599,7 @@ pub(crate) fn encode_nodes<T: VdbValue, W: Write>(
             node16.push((n16.origin(), bytes));
         }
     }
-    write_buffers(buffers, part, flags, half, &mut buf)
+    write_buffers(buffers, part, flags, half, &mut buf, &NoProgress)
 }
 
 /// Writes `skeletons` (see [`Spilled`]) with their parts `spilled` (one per grid) to `path`,
@@ -589,7 +617,9 @@ pub(crate) fn write_spilled(
             what: "one spilled part list per grid is needed".into(),
         });
     }
-    crate::io::write_atomic(path, |w| write_parts(w, skeletons, opts, Some(spilled)))?;
+    crate::io::write_atomic(path, |w| {
+        write_parts(w, skeletons, opts, Some(spilled), &NoProgress)
+    })?;
     Ok(())
 }
 
@@ -604,6 +634,7 @@ fn write_buffers<W: Write, T: VdbValue>(
     flags: u32,
     half: bool,
     buf: &mut EncodeBuffers,
+    progress: &dyn Progress,
 ) -> io::Result<()> {
     use rayon::prelude::*;
     let bg = grid.background();
@@ -624,6 +655,7 @@ fn write_buffers<W: Write, T: VdbValue>(
             w.clear();
             encode(&mut w, leaf, buf)?;
             o.write_all(&w)?;
+            progress.inc(1);
         }
         return Ok(());
     }
@@ -638,6 +670,7 @@ fn write_buffers<W: Write, T: VdbValue>(
         for e in &encoded {
             o.write_all(e)?;
         }
+        progress.inc(chunk.len() as u64);
     }
     Ok(())
 }

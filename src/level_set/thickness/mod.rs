@@ -253,6 +253,16 @@ pub enum ThicknessError {
 
 /// Measures the local thickness of `ls` (see the module doc).
 pub fn thickness(ls: &LevelSet, opts: &ThicknessOptions) -> Result<Thickness, ThicknessError> {
+    thickness_with(ls, opts, &crate::progress::NoProgress)
+}
+
+/// [`thickness`], reporting the stage `"thickness"` to `progress`: a unit per step (interior
+/// distance, ridge balls, painting, surface points).
+pub fn thickness_with(
+    ls: &LevelSet,
+    opts: &ThicknessOptions,
+    progress: &dyn crate::progress::Progress,
+) -> Result<Thickness, ThicknessError> {
     let h = ls.voxel_size();
     if let Some(m) = opts.max_thickness
         && !(m.is_finite() && m > 0.0)
@@ -278,19 +288,23 @@ pub fn thickness(ls: &LevelSet, opts: &ThicknessOptions) -> Result<Thickness, Th
         .map_or(f32::INFINITY, |m| (m / (2.0 * h)) as f32);
     let bound = opts.max_thickness.map(|m| m as f32);
 
+    progress.start("thickness", 4);
     let t0 = Instant::now();
     let interior = interior::interior_distance(ls, limit);
     let t_interior = t0.elapsed().as_secs_f64();
+    progress.inc(1);
     let dist = &interior.dist;
 
     let t1 = Instant::now();
     let (mut balls, counts) = ridge::ridge_balls(dist, limit, opts.min_slope);
     let t_ridge = t1.elapsed().as_secs_f64();
+    progress.inc(1);
 
     let t2 = Instant::now();
     let painted = paint::paint(dist, &mut balls, limit, opts.slack);
     drop(balls);
     let t_paint = t2.elapsed().as_secs_f64();
+    progress.inc(1);
     let uncovered = painted.uncovered.len() as u64;
 
     let t3 = Instant::now();
@@ -333,6 +347,8 @@ pub fn thickness(ls: &LevelSet, opts: &ThicknessOptions) -> Result<Thickness, Th
         grid.set_tile(TileLevel::Tile8, o, 0.0, false);
     }
     let t_surface = t3.elapsed().as_secs_f64();
+    progress.inc(1);
+    progress.finish();
 
     let measured = grid.active_leaf_voxel_count();
     let (sat_leaf, interior_leaf) = grid

@@ -13,8 +13,8 @@
 //!
 //! **Layering.** Models do not sample or touch grids: this module builds the two trees and
 //! says how they meet ([`ContactPair`]); the contact itself is applied on the grid by the
-//! build pipeline (`whorl build anemone`, [`crate::pipeline::pair`]), which samples both
-//! trees on one lattice and calls `grid::ops::contact` with the rock rigid, so that only the
+//! build pipeline (`whorl build anemone`, [`crate::pipeline::sample_pair`]), which samples both
+//! trees on one lattice and calls [`crate::ops::contact()`] with the rock rigid, so that only the
 //! anemone's base deforms and conforms to the rock. [`crate::models::builtin`]`("anemone")`
 //! alone (for `whorl render anemone`, `whorl scene anemone`) is the union of the two trees
 //! *before* contact.
@@ -45,6 +45,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::blobtree::{Model, Node};
+use crate::models::ParamsError;
 
 /// Part ids (inside each tree).
 pub mod part {
@@ -116,25 +117,36 @@ pub struct AnemoneScene {
     pub deepest_overlap: f64,
 }
 
+/// The most steps a search along one vertical line of the foot takes: the step grows for a
+/// longer line, so the placement's work does not depend on the sizes (the defaults take
+/// about 930 steps on the rock and 250 on the anemone, at their own fixed step).
+pub const MAX_LINE_STEPS: f64 = 10_000.0;
+
 /// Builds the scene for parameters and a seed (the seed varies the rock). Fails with one
-/// message on bad parameters, or when a vertical line through the foot misses the rock or
-/// the anemone.
-pub fn scene(p: &AnemoneParams, seed: u64) -> Result<AnemoneScene, String> {
+/// error on bad parameters (the first value out of range, or values that together give a
+/// node a number its checked constructor refuses), or when a vertical line through the foot
+/// misses the rock or the anemone.
+pub fn scene(p: &AnemoneParams, seed: u64) -> Result<AnemoneScene, ParamsError> {
     p.validate()?;
-    let rock = rock(p, seed);
-    let compile = |n: &Node, what: &str| {
-        Model::compile(n).map_err(|e| format!("cannot compile the {what}: {e}"))
+    let rock = rock(p, seed)?;
+    let compile = |n: &Node, what: &'static str| {
+        Model::compile(n).map_err(|e| ParamsError::Compile {
+            what,
+            reason: Box::new(e),
+        })
     };
     let m_rock = compile(&rock, "rock")?;
     // The anemone with its foot at height 0, measured, then moved into place.
     let m_anem = compile(
-        &anemone(p, 0.0, &tentacles(p, disc_height(p, 0.0))),
+        &anemone(p, 0.0, &tentacles(p, disc_height(p, 0.0)))?,
         "anemone",
     )?;
     let c = p.rock_center;
     let reach = p.rock_radius + p.rock_lump_radius * (1.0 + p.rock_jitter) + p.rock_spread;
     let (r_top, r_bottom) = (c[1] + 2.0 * reach, c[1] - 2.0 * reach);
     let step = (p.rock_knob_radius.min(p.foot_thickness) * 0.1).max(1e-4);
+    let rock_step = step.max((r_top - r_bottom) / MAX_LINE_STEPS);
+    let sole_step = step.max(2.0 * p.column_height / MAX_LINE_STEPS);
     let mut footprint = vec![[0.0, 0.0]];
     for ring in 1..=4 {
         let r = p.foot_radius * ring as f64 / 4.0;
@@ -146,11 +158,10 @@ pub fn scene(p: &AnemoneParams, seed: u64) -> Result<AnemoneScene, String> {
     }
     let mut gaps = Vec::with_capacity(footprint.len());
     for &[x, z] in &footprint {
-        let top = surface_height(&m_rock, x, z, r_top, r_bottom, step).ok_or_else(|| {
-            format!("the rock does not lie under the anemone's foot at ({x:.3}, {z:.3})")
-        })?;
-        let bottom = bottom_height(&m_anem, x, z, p.column_height, -p.column_height, step)
-            .ok_or_else(|| format!("the anemone has no sole at ({x:.3}, {z:.3})"))?;
+        let top = surface_height(&m_rock, x, z, r_top, r_bottom, rock_step)
+            .ok_or(ParamsError::NoRock { x, z })?;
+        let bottom = bottom_height(&m_anem, x, z, p.column_height, -p.column_height, sole_step)
+            .ok_or(ParamsError::NoSole { x, z })?;
         gaps.push(top - bottom);
     }
     let least = gaps.iter().copied().fold(f64::INFINITY, f64::min);
@@ -159,7 +170,7 @@ pub fn scene(p: &AnemoneParams, seed: u64) -> Result<AnemoneScene, String> {
     let ts = tentacles(p, disc_height(p, foot_y));
     Ok(AnemoneScene {
         pair: ContactPair {
-            a: anemone(p, foot_y, &ts),
+            a: anemone(p, foot_y, &ts)?,
             b: rock,
             width: None,
             alpha: 0.5,
@@ -176,6 +187,9 @@ pub fn scene(p: &AnemoneParams, seed: u64) -> Result<AnemoneScene, String> {
 
 /// The default scene for a seed (the built-in `anemone`).
 pub fn builtin_scene(seed: u64) -> AnemoneScene {
+    // Unreachable failure: the defaults are constants, in range, and build (the tests of this
+    // module and tests/anemone.rs); the seed moves only the side lumps and knobs, never the
+    // main lump, which lies under the whole foot, so no seed leaves a line without rock.
     scene(&AnemoneParams::default(), seed).expect("the default anemone parameters are valid")
 }
 
@@ -212,12 +226,22 @@ mod tests {
             tentacle_count: 0,
             ..Default::default()
         };
-        assert!(scene(&p, 1).unwrap_err().contains("tentacle_count"));
+        assert!(
+            scene(&p, 1)
+                .unwrap_err()
+                .to_string()
+                .contains("tentacle_count")
+        );
         let p = AnemoneParams {
             disc_radius: -1.0,
             ..Default::default()
         };
-        assert!(scene(&p, 1).unwrap_err().contains("disc_radius"));
+        assert!(
+            scene(&p, 1)
+                .unwrap_err()
+                .to_string()
+                .contains("disc_radius")
+        );
     }
 
     #[test]

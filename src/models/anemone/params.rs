@@ -8,11 +8,17 @@
 //! are in model units (the column is 1 unit tall); angles in degrees. The frame is y up: the
 //! rock's top is near y = 0 under the origin and the anemone stands on it along +y.
 
+use serde::{Deserialize, Serialize};
+
+use crate::models::ParamsError;
+
 /// The golden angle 360°·(2 − φ) = 137.50776…° (docs/math.md §5), in degrees.
 pub const GOLDEN_ANGLE_DEG: f64 = 137.507_764_050_037_85;
 
-/// All parameters (see the module doc). `Default` is the built-in model.
-#[derive(Clone, Debug, PartialEq)]
+/// All parameters (see the module doc). `Default` is the built-in model. As RON, any subset
+/// of the fields (the rest keep their defaults).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct AnemoneParams {
     /// Height of the column from the pedal disc (foot) to the oral disc. Default 1.
     pub column_height: f64,
@@ -116,7 +122,7 @@ impl Default for AnemoneParams {
 impl AnemoneParams {
     /// Checks that every number is usable (positive sizes, at least one tentacle, finite
     /// values), with one message naming the first bad field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ParamsError> {
         let pos = [
             ("column_height", self.column_height),
             ("column_radius_base", self.column_radius_base),
@@ -137,7 +143,10 @@ impl AnemoneParams {
         ];
         for (name, v) in pos {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name} must be > 0, got {v}"));
+                return Err(ParamsError::range(
+                    name,
+                    format!("{name} must be > 0, got {v}"),
+                ));
             }
         }
         let fin = [
@@ -150,31 +159,52 @@ impl AnemoneParams {
         ];
         for (name, v) in fin {
             if !v.is_finite() {
-                return Err(format!("{name} must be finite, got {v}"));
+                return Err(ParamsError::range(
+                    name,
+                    format!("{name} must be finite, got {v}"),
+                ));
             }
         }
         if !(0.0..0.5).contains(&self.rock_jitter) {
-            return Err(format!(
-                "rock_jitter must be within [0, 0.5), got {}",
-                self.rock_jitter
+            return Err(ParamsError::range(
+                "rock_jitter",
+                format!(
+                    "rock_jitter must be within [0, 0.5), got {}",
+                    self.rock_jitter
+                ),
             ));
         }
         if self.rock_lumps > 1000 || self.rock_knobs > 1000 {
-            return Err(format!(
-                "rock_lumps and rock_knobs must be at most 1000, got {} and {}",
-                self.rock_lumps, self.rock_knobs
+            return Err(ParamsError::range(
+                "rock_lumps",
+                format!(
+                    "rock_lumps and rock_knobs must be at most 1000, got {} and {}",
+                    self.rock_lumps, self.rock_knobs
+                ),
+            ));
+        }
+        if self.tentacle_first > 1_000_000 {
+            return Err(ParamsError::range(
+                "tentacle_first",
+                format!(
+                    "tentacle_first must be at most 1000000, got {}",
+                    self.tentacle_first
+                ),
             ));
         }
         if self.tentacle_count == 0 || self.tentacle_count > 10_000 {
-            return Err(format!(
-                "tentacle_count must be within 1..=10000, got {}",
-                self.tentacle_count
+            return Err(ParamsError::range(
+                "tentacle_count",
+                format!(
+                    "tentacle_count must be within 1..=10000, got {}",
+                    self.tentacle_count
+                ),
             ));
         }
         if self.rock_center.iter().any(|v| !v.is_finite()) {
-            return Err(format!(
-                "rock_center must be finite, got {:?}",
-                self.rock_center
+            return Err(ParamsError::range(
+                "rock_center",
+                format!("rock_center must be finite, got {:?}", self.rock_center),
             ));
         }
         Ok(())

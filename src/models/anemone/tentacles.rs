@@ -9,7 +9,7 @@ use glam::DVec3;
 
 use super::params::AnemoneParams;
 use super::{color, part};
-use crate::blobtree::Node;
+use crate::blobtree::{Invalid, Node};
 
 /// Vogel's placement of element `n`: (θ_n = n·α in radians, r_n = c·√n), with α in degrees.
 pub fn phyllotaxis(n: usize, c: f64, divergence_deg: f64) -> (f64, f64) {
@@ -55,7 +55,7 @@ impl Tentacle {
 /// order n = first, first + 1, …
 pub fn tentacles(p: &AnemoneParams, disc_y: f64) -> Vec<Tentacle> {
     let first = p.tentacle_first;
-    let last = first + p.tentacle_count - 1;
+    let last = (first + p.tentacle_count).saturating_sub(1);
     let r_first = p.phyllotaxis_c * (first as f64).sqrt();
     let r_last = p.phyllotaxis_c * (last as f64).sqrt();
     (first..=last)
@@ -88,19 +88,21 @@ pub fn tentacles(p: &AnemoneParams, disc_y: f64) -> Vec<Tentacle> {
 }
 
 /// The primitive of one tentacle: a tapered line from root to tip.
-pub fn tentacle_node(t: &Tentacle) -> Node {
-    Node::tapered_segment(
+pub fn tentacle_node(t: &Tentacle) -> Result<Node, Invalid> {
+    Ok(Node::try_tapered_segment(
         t.root.to_array(),
         t.tip.to_array(),
         t.root_radius,
         t.tip_radius,
-    )
+    )?
     .with_color(color::TENTACLE)
-    .with_part(part::TENTACLE)
+    .with_part(part::TENTACLE))
 }
 
 /// All tentacles as one node: their union (∪), so that neighbouring tentacles do not swell
 /// into each other; the caller blends this with the oral disc.
-pub fn tentacle_crown(ts: &[Tentacle]) -> Node {
-    Node::union(ts.iter().map(tentacle_node).collect())
+pub fn tentacle_crown(ts: &[Tentacle]) -> Result<Node, Invalid> {
+    Ok(Node::union(
+        ts.iter().map(tentacle_node).collect::<Result<_, _>>()?,
+    ))
 }

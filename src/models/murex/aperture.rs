@@ -5,53 +5,53 @@ use super::body::{generating_surface, section_angle, whorl_section};
 use super::canal::canal_line_as;
 use super::params::MurexParams;
 use super::{color, part};
-use crate::blobtree::Node;
+use crate::blobtree::{Invalid, Node};
 
 /// B_g_aperture = f_transf(B_point) + f_transf(B_cone) + f_transf(f_bend(f_taper(f_transf(
 /// B_line)))) (eq 10.17): B_g's point shrunk by `aperture_shrink`, its canal line thinned by
 /// `aperture_canal_shrink` (and shortened by `aperture_canal_length`), and an inverted cone
 /// whose base lies `aperture_cone_reach` of the way toward the previous whorl's centre, so
 /// that no material is left between the outer wall and the previous whorl.
-pub fn aperture_generating_surface(p: &MurexParams) -> Node {
+pub fn aperture_generating_surface(p: &MurexParams) -> Result<Node, Invalid> {
     let s = p.spiral();
     let prev = s.previous_whorl_offset() * p.aperture_cone_reach;
     let (id, rgb) = (part::INSIDE_WALL, color::INSIDE_WALL);
     let mut terms = vec![
-        Node::point([0.0; 3], p.g_point_radius * p.aperture_shrink)
+        Node::try_point([0.0; 3], p.g_point_radius * p.aperture_shrink)?
             .with_part(id)
             .with_color(rgb),
-        canal_line_as(p, p.aperture_canal_shrink, p.aperture_canal_length, id, rgb),
+        canal_line_as(p, p.aperture_canal_shrink, p.aperture_canal_length, id, rgb)?,
     ];
     if p.aperture_cone_reach > 0.0 {
         terms.push(
-            Node::cone(
+            Node::try_cone(
                 prev.to_array(),
                 [0.0; 3],
                 p.aperture_cone_radius,
                 p.aperture_cone_round,
-            )
+            )?
             .with_part(id)
             .with_color(rgb),
         );
     }
-    Node::blend(terms)
+    Ok(Node::blend(terms))
 }
 
 /// The angle of aperture instance i: (w_count·v_count − 1)θ_varix + θ_g·i (eq 10.18).
 fn aperture_angle(p: &MurexParams, i: usize) -> f64 {
-    (p.section_count() - 1) as f64 * p.theta_varix + p.theta_g() * i as f64
+    p.section_count().saturating_sub(1) as f64 * p.theta_varix + p.theta_g() * i as f64
 }
 
 /// B_apwhorl = Σ_{i=1}^{7} P(B_g_aperture, (w_count·v_count − 1)θ_varix + θ_g·i) (eq 10.18):
 /// the last section's instances plus two beyond the end of the body, for a clean opening.
-pub fn aperture_whorl(p: &MurexParams) -> Node {
+pub fn aperture_whorl(p: &MurexParams) -> Result<Node, Invalid> {
     let s = p.spiral();
-    let g = aperture_generating_surface(p);
-    Node::blend(
+    let g = aperture_generating_surface(p)?;
+    Ok(Node::blend(
         (1..=p.aperture_count)
             .map(|i| s.place(g.clone(), aperture_angle(p, i)))
-            .collect(),
-    )
+            .collect::<Result<_, _>>()?,
+    ))
 }
 
 /// The sections (w, v) of the previous whorl that lie under the aperture: those whose angle
@@ -81,24 +81,24 @@ pub fn aperture_protected_sections(p: &MurexParams) -> Vec<(usize, usize)> {
 
 /// B_aperture = B_apwhorl − Σ B_whorl (previous whorl) (eq 10.19), the sections of
 /// [`aperture_protected_sections`] summed as in the equation.
-pub fn aperture(p: &MurexParams) -> Node {
-    let ap = aperture_whorl(p);
-    let g = generating_surface(p);
+pub fn aperture(p: &MurexParams) -> Result<Node, Invalid> {
+    let ap = aperture_whorl(p)?;
+    let g = generating_surface(p)?;
     let prev: Vec<Node> = aperture_protected_sections(p)
         .into_iter()
         .map(|(w, v)| whorl_section(p, &g, w, v))
-        .collect();
-    if prev.is_empty() {
+        .collect::<Result<_, _>>()?;
+    Ok(if prev.is_empty() {
         ap
     } else {
         Node::difference(vec![ap, Node::blend(prev)])
-    }
+    })
 }
 
 /// B_bodywithaperture = B_body − B_aperture (eq 10.20): the opening cut, before the inside
 /// wall.
-pub fn body_with_opening(p: &MurexParams, body: Node) -> Node {
-    Node::difference(vec![body, aperture(p)])
+pub fn body_with_opening(p: &MurexParams, body: Node) -> Result<Node, Invalid> {
+    Ok(Node::difference(vec![body, aperture(p)?]))
 }
 
 /// B_insidewall: a smooth plate (blended ellipsoids, thin toward the previous whorl) lining
@@ -106,9 +106,9 @@ pub fn body_with_opening(p: &MurexParams, body: Node) -> Node {
 /// section, `inside_wall_reach` of the way toward the previous whorl's centre. It evens out
 /// the bite the previous whorl takes out of the round opening, so the aperture reads as an
 /// oval (§10.4.5; the chapter gives no construction, this one is ours). `None` for a count of 0.
-pub fn inside_wall(p: &MurexParams) -> Option<Node> {
+pub fn inside_wall(p: &MurexParams) -> Result<Option<Node>, Invalid> {
     if p.inside_wall_count == 0 {
-        return None;
+        return Ok(None);
     }
     let s = p.spiral();
     let off = s.previous_whorl_offset();
@@ -117,22 +117,22 @@ pub fn inside_wall(p: &MurexParams) -> Option<Node> {
     let plate = Node::point([0.0; 3], 1.0)
         .with_part(part::INSIDE_WALL)
         .with_color(color::INSIDE_WALL)
-        .scale(p.inside_wall_size)
-        .rotate(psi, [0.0, 0.0, 1.0])
-        .translate(at.to_array());
+        .try_scale(p.inside_wall_size)?
+        .try_rotate(psi, [0.0, 0.0, 1.0])?
+        .try_translate(at.to_array())?;
     let first = p.g_count.saturating_sub(p.inside_wall_count) + 1;
-    Some(Node::blend(
+    Ok(Some(Node::blend(
         (first..=p.g_count)
             .map(|i| s.place(plate.clone(), aperture_angle(p, i)))
-            .collect(),
-    ))
+            .collect::<Result<_, _>>()?,
+    )))
 }
 
 /// (B_body − B_aperture) ∪ B_insidewall (eq 10.21).
-pub fn body_with_aperture(p: &MurexParams, body: Node) -> Node {
-    let cut = body_with_opening(p, body);
-    match inside_wall(p) {
+pub fn body_with_aperture(p: &MurexParams, body: Node) -> Result<Node, Invalid> {
+    let cut = body_with_opening(p, body)?;
+    Ok(match inside_wall(p)? {
         Some(wall) => Node::union(vec![cut, wall]),
         None => cut,
-    }
+    })
 }

@@ -16,12 +16,16 @@ use rand::Rng;
 
 use super::params::MurexParams;
 use super::{AXIAL_STREAM, color, part, rng_for, varix_angle};
-use crate::blobtree::Node;
+use crate::blobtree::{Invalid, Node};
 
 /// The canal line of B_g (the second term of eq 10.9), with its radius scaled by
 /// `radius_factor` and its length by `length_factor` (B_g_aperture's smaller copy, eq 10.17,
 /// uses factors below 1; the curvature and the taper profile stay those of B_g's line).
-pub fn canal_line(p: &MurexParams, radius_factor: f64, length_factor: f64) -> Node {
+pub fn canal_line(
+    p: &MurexParams,
+    radius_factor: f64,
+    length_factor: f64,
+) -> Result<Node, Invalid> {
     canal_line_as(p, radius_factor, length_factor, part::CANAL, color::CANAL)
 }
 
@@ -32,22 +36,22 @@ pub(crate) fn canal_line_as(
     length_factor: f64,
     id: i32,
     rgb: [f64; 3],
-) -> Node {
+) -> Result<Node, Invalid> {
     let len = p.canal_length * length_factor;
     let r = p.canal_radius * radius_factor;
-    let line = Node::segment([0.0; 3], [0.0, len, 0.0], r)
+    let line = Node::try_segment([0.0; 3], [0.0, len, 0.0], r)?
         .with_part(id)
         .with_color(rgb);
     let a = taper_amount(p);
-    let tapered = if a > 0.0 { line.taper(a, a) } else { line };
+    let tapered = if a > 0.0 { line.try_taper(a, a)? } else { line };
     let turned = tapered.rotate(-90.0, [0.0, 0.0, 1.0]);
     let bent = if p.canal_bend != 0.0 {
-        turned.bend(-p.canal_bend, p.canal_length * p.canal_bend_length)
+        turned.try_bend(-p.canal_bend, p.canal_length * p.canal_bend_length)?
     } else {
         turned
     };
-    bent.rotate(90.0 + p.canal_tilt, [0.0, 0.0, 1.0])
-        .translate([p.canal_start[0], p.canal_start[1], 0.0])
+    bent.try_rotate(90.0 + p.canal_tilt, [0.0, 0.0, 1.0])?
+        .try_translate([p.canal_start[0], p.canal_start[1], 0.0])
 }
 
 /// The taper amount a of the canal line: radius r/(1 + a·y) reaches `canal_tip_radius` at
@@ -119,23 +123,28 @@ pub struct AxialBend {
 /// BlobTree's bend enclosures (a ball per box piece) grow with every level and its inverse
 /// meet the bend's cut, so the bounds stop pruning. One roll
 /// outside the bends costs nothing.
-pub fn axial_spine(p: &MurexParams, delta: f64, roll: f64, bends: &[AxialBend]) -> Node {
-    let mut n = Node::segment([0.0; 3], [0.0, 1.0, 0.0], p.axial_radius)
+pub fn axial_spine(
+    p: &MurexParams,
+    delta: f64,
+    roll: f64,
+    bends: &[AxialBend],
+) -> Result<Node, Invalid> {
+    let mut n = Node::try_segment([0.0; 3], [0.0, 1.0, 0.0], p.axial_radius)?
         .with_part(part::CANAL_SPINE)
         .with_color(color::CANAL_SPINE)
-        .scale([1.0, delta, p.axial_z_scale])
-        .taper(p.spine_taper_x / delta, p.spine_taper_z / delta)
+        .try_scale([1.0, delta, p.axial_z_scale])?
+        .try_taper(p.spine_taper_x / delta, p.spine_taper_z / delta)?
         .rotate(-90.0, [0.0, 0.0, 1.0]);
     for b in bends {
         n = n
-            .translate([-b.start, 0.0, 0.0])
-            .bend(b.degrees, b.distance)
-            .translate([b.start, 0.0, 0.0]);
+            .try_translate([-b.start, 0.0, 0.0])?
+            .try_bend(b.degrees, b.distance)?
+            .try_translate([b.start, 0.0, 0.0])?;
     }
     if roll != 0.0 {
-        n.rotate(roll, [1.0, 0.0, 0.0])
+        n.try_rotate(roll, [1.0, 0.0, 0.0])
     } else {
-        n
+        Ok(n)
     }
 }
 
@@ -145,11 +154,17 @@ pub fn axial_spine(p: &MurexParams, delta: f64, roll: f64, bends: &[AxialBend]) 
 /// stays large and the bend's cut far from the spine).
 fn random_bends(p: &MurexParams, rng: &mut impl Rng, delta: f64) -> (f64, Vec<AxialBend>) {
     let [c0, c1] = p.axial_bend_count;
-    let count = rng.random_range(c0..=c1);
+    // An empty or unbounded range would panic in the sampler: then no draw (validated
+    // parameters always have c0 <= c1 and a finite [a0, a1]).
+    let count = if c0 <= c1 {
+        rng.random_range(c0..=c1)
+    } else {
+        c0
+    };
     let bends = (0..count)
         .map(|_| {
             let [a0, a1] = p.axial_bend_range;
-            let a = if a1 > a0 {
+            let a = if a1 > a0 && (a1 - a0).is_finite() {
                 rng.random_range(a0..=a1)
             } else {
                 a0
@@ -172,12 +187,22 @@ fn random_bends(p: &MurexParams, rng: &mut impl Rng, delta: f64) -> (f64, Vec<Ax
 /// canal line, lengths from `axial_sizes[0]` to `[1]`, pointing away from the axis in the
 /// varix plane (their bases just behind it), tilted by `axial_tilt` toward the apex;
 /// randomly bent when `bent`. `None`
-/// for a row of 0 spines.
-pub fn axial_row(p: &MurexParams, seed: u64, v: usize, bent: bool) -> Option<Node> {
-    let w = p.w_count - 1;
-    let n = p.axial_counts[(v - 1).min(p.axial_counts.len() - 1)];
+/// for a row of 0 spines (or no `axial_counts`).
+pub fn axial_row(
+    p: &MurexParams,
+    seed: u64,
+    v: usize,
+    bent: bool,
+) -> Result<Option<Node>, Invalid> {
+    let w = p.w_count.saturating_sub(1);
+    let last = p.axial_counts.len().saturating_sub(1);
+    let n = p
+        .axial_counts
+        .get(v.saturating_sub(1).min(last))
+        .copied()
+        .unwrap_or(0);
     if n == 0 {
-        return None;
+        return Ok(None);
     }
     let mut rng = rng_for(seed, AXIAL_STREAM + v as u64);
     let spines: Vec<Node> = (0..n)
@@ -202,19 +227,22 @@ pub fn axial_row(p: &MurexParams, seed: u64, v: usize, bent: bool) -> Option<Nod
                 + f.normal * (0.8 * f.radius)
                 + DVec3::Z * (p.axial_z_scale * p.axial_radius);
             let dir = f.normal.y.atan2(f.normal.x).to_degrees() - p.axial_tilt;
-            axial_spine(p, delta, roll, &bends)
-                .rotate(dir, [0.0, 0.0, 1.0])
-                .translate(base.to_array())
+            axial_spine(p, delta, roll, &bends)?
+                .try_rotate(dir, [0.0, 0.0, 1.0])?
+                .try_translate(base.to_array())
         })
-        .collect();
-    Some(p.spiral().place(Node::blend(spines), varix_angle(p, w, v)))
+        .collect::<Result<_, _>>()?;
+    p.spiral()
+        .place(Node::blend(spines), varix_angle(p, w, v))
+        .map(Some)
 }
 
 /// B_axspinerows: one bent axial row below each varix of the last whorl (§10.4.4), blended;
 /// `None` when every row is empty.
-pub fn axial_spine_rows(p: &MurexParams, seed: u64) -> Option<Node> {
-    let rows: Vec<Node> = (1..=p.v_count)
-        .filter_map(|v| axial_row(p, seed, v, true))
-        .collect();
-    (!rows.is_empty()).then(|| Node::blend(rows))
+pub fn axial_spine_rows(p: &MurexParams, seed: u64) -> Result<Option<Node>, Invalid> {
+    let mut rows = Vec::new();
+    for v in 1..=p.v_count {
+        rows.extend(axial_row(p, seed, v, true)?);
+    }
+    Ok((!rows.is_empty()).then(|| Node::blend(rows)))
 }

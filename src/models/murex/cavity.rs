@@ -26,8 +26,8 @@
 use glam::DVec3;
 
 use super::params::MurexParams;
-use crate::blobtree::Node;
 use crate::blobtree::falloff::Falloff;
+use crate::blobtree::{Invalid, Node};
 
 /// Cavity nodes per body instance spacing θ_g: the chord of a node step lies within
 /// R·(1 − cos(θ_g/12)) of the spiral (under 0.1% of R for the defaults).
@@ -100,30 +100,32 @@ pub fn cavity_nodes(p: &MurexParams, wall: f64) -> Vec<(f64, DVec3, f64)> {
 
 /// B_cavity: the union of tapered segments through [`cavity_nodes`] (chapter frame), or
 /// `None` when `wall` is unset or the tube is nowhere wider than two walls.
-pub fn cavity(p: &MurexParams) -> Option<Node> {
-    let wall = p.wall?;
+pub fn cavity(p: &MurexParams) -> Result<Option<Node>, Invalid> {
+    let Some(wall) = p.wall else {
+        return Ok(None);
+    };
     let nodes = cavity_nodes(p, wall);
     if nodes.len() < 2 {
-        return None;
+        return Ok(None);
     }
-    Some(Node::union(
+    Ok(Some(Node::union(
         nodes
             .windows(2)
             .map(|w| {
                 let (_, a, ra) = w[0];
                 let (_, b, rb) = w[1];
-                Node::tapered_segment(a.to_array(), b.to_array(), ra, rb)
+                Node::try_tapered_segment(a.to_array(), b.to_array(), ra, rb)
             })
-            .collect(),
-    ))
+            .collect::<Result<_, _>>()?,
+    )))
 }
 
 /// B_body − B_cavity: the hollow body (unchanged when `wall` is unset).
-pub fn hollow(p: &MurexParams, body: Node) -> Node {
-    match cavity(p) {
+pub fn hollow(p: &MurexParams, body: Node) -> Result<Node, Invalid> {
+    Ok(match cavity(p)? {
         Some(c) => Node::difference(vec![body, c]),
         None => body,
-    }
+    })
 }
 
 #[cfg(test)]
@@ -146,6 +148,6 @@ mod tests {
 
     #[test]
     fn unset_wall_has_no_cavity() {
-        assert!(cavity(&MurexParams::default()).is_none());
+        assert!(cavity(&MurexParams::default()).unwrap().is_none());
     }
 }

@@ -12,11 +12,13 @@ use super::canal::axial_row;
 use super::params::MurexParams;
 use super::varix::{VarixStage, varix_angle, varix_base_staged};
 use super::{color, end_angle, murex, part, upright};
-use crate::blobtree::Node;
+use crate::blobtree::{Invalid, Node};
+use crate::models::ParamsError;
 
 /// Every figure set-up with the default parameters and seed 1: (name, tree).
 pub fn figure_models() -> Vec<(String, Node)> {
-    figure_models_with(&MurexParams::default(), 1)
+    // Unreachable failure: the defaults are constants that every figure test builds.
+    figure_models_with(&MurexParams::default(), 1).expect("the default murex figures build")
 }
 
 /// Every figure set-up for given parameters and seed: (name, tree).
@@ -39,7 +41,10 @@ pub fn figure_models() -> Vec<(String, Node)> {
 ///   [`FIGURE_WALL`] when unset) whose longitudinal cross-section figure 10.2 shows (the
 ///   figure renderer cuts it).
 /// * `murex`: the whole shell (eq 10.23).
-pub fn figure_models_with(p: &MurexParams, seed: u64) -> Vec<(String, Node)> {
+///
+/// The parameters are checked as [`murex`] checks them: an error, never a panic.
+pub fn figure_models_with(p: &MurexParams, seed: u64) -> Result<Vec<(String, Node)>, ParamsError> {
+    p.validate()?;
     let up = |n: Node| upright(n, end_angle(p));
     let last_w = p.w_count - 1;
     let last_v = p.v_count;
@@ -52,7 +57,7 @@ pub fn figure_models_with(p: &MurexParams, seed: u64) -> Vec<(String, Node)> {
             .with_color(color::BODY);
         out.push((
             format!("fig-10.4-radius-{r:.1}"),
-            up(whorl_section(p, &g, last_w, last_v)),
+            up(whorl_section(p, &g, last_w, last_v)?)?,
         ));
     }
 
@@ -67,50 +72,53 @@ pub fn figure_models_with(p: &MurexParams, seed: u64) -> Vec<(String, Node)> {
             } else {
                 color::LIGHT
             };
-            let g = Node::point([0.0; 3], p.g_point_radius)
+            let g = Node::try_point([0.0; 3], p.g_point_radius)?
                 .with_part(part::BODY)
                 .with_color(c);
             whorl_section(p, &g, w, v)
         })
-        .collect();
+        .collect::<Result<_, Invalid>>()?;
     out.push((
         "fig-10.5-uncontrolled".into(),
-        up(Node::blend(sections.clone())),
+        up(Node::blend(sections.clone()))?,
     ));
     out.push((
         "fig-10.5-controlled".into(),
-        up(body_from_sections(sections)),
+        up(body_from_sections(sections)?)?,
     ));
 
     // Figure 10.6: the generating surface (one instance, placed by P at the last section's
     // end, so that it shares the whorl's frame) and its whorl.
-    let g = generating_surface(p);
+    let g = generating_surface(p)?;
     let spiral = p.spiral();
     out.push((
         "fig-10.6-generating-surface".into(),
-        up(spiral.place(g.clone(), section_angle(p, last_w, last_v, p.g_count))),
+        up(spiral.place(g.clone(), section_angle(p, last_w, last_v, p.g_count))?)?,
     ));
     let last_whorl: Vec<Node> = (1..=p.v_count)
         .map(|v| whorl_section(p, &g, last_w, v))
-        .collect();
-    out.push(("fig-10.6-whorl".into(), up(body_from_sections(last_whorl))));
+        .collect::<Result<_, _>>()?;
+    out.push((
+        "fig-10.6-whorl".into(),
+        up(body_from_sections(last_whorl)?)?,
+    ));
 
     // Figures 10.7 and 10.8: varix and bump stages, blended with the last section, made of
     // B_g's point alone (the canal has nothing to do with either step, and without it the
     // frame holds the varix and the bumps large enough to read).
-    let section = whorl_section(p, &b_point(p), last_w, last_v);
+    let section = whorl_section(p, &b_point(p)?, last_w, last_v)?;
     for (name, stage) in [
         ("spines", VarixStage::Spines),
         ("ridge", VarixStage::Ridge),
         ("final", VarixStage::Final),
     ] {
         let vx = p.spiral().place(
-            varix_base_staged(p, last_w, stage),
+            varix_base_staged(p, last_w, stage)?,
             varix_angle(p, last_w, last_v),
-        );
+        )?;
         out.push((
             format!("fig-10.7-{name}"),
-            up(Node::blend(vec![section.clone(), vx])),
+            up(Node::blend(vec![section.clone(), vx]))?,
         ));
     }
 
@@ -121,49 +129,51 @@ pub fn figure_models_with(p: &MurexParams, seed: u64) -> Vec<(String, Node)> {
         ("final", BumpStage::Final),
     ] {
         let mut terms = vec![section.clone()];
-        terms.extend(bump_section_staged(p, seed, last_w, last_v, stage));
-        out.push((format!("fig-10.8-{name}"), up(Node::blend(terms))));
+        terms.extend(bump_section_staged(p, seed, last_w, last_v, stage)?);
+        out.push((format!("fig-10.8-{name}"), up(Node::blend(terms))?));
     }
 
     // Figure 10.9: axial rows on the last whorl, straight and bent.
     for (name, bent) in [("straight", false), ("bent", true)] {
         let whorl: Vec<Node> = (1..=p.v_count)
             .map(|v| whorl_section(p, &g, last_w, v))
-            .collect();
-        let mut terms = vec![body_from_sections(whorl)];
-        terms.extend((1..=p.v_count).filter_map(|v| axial_row(p, seed, v, bent)));
-        out.push((format!("fig-10.9-{name}"), up(Node::blend(terms))));
+            .collect::<Result<_, _>>()?;
+        let mut terms = vec![body_from_sections(whorl)?];
+        for v in 1..=p.v_count {
+            terms.extend(axial_row(p, seed, v, bent)?);
+        }
+        out.push((format!("fig-10.9-{name}"), up(Node::blend(terms))?));
     }
 
     // Figure 10.10: the aperture's generating surface, its whorl, the aperture.
     out.push((
         "fig-10.10-generating-surface".into(),
-        up(spiral.place(aperture_generating_surface(p), end_angle(p))),
+        up(spiral.place(aperture_generating_surface(p)?, end_angle(p))?)?,
     ));
-    out.push(("fig-10.10-apwhorl".into(), up(aperture_whorl(p))));
-    out.push(("fig-10.10-aperture".into(), up(aperture(p))));
+    out.push(("fig-10.10-apwhorl".into(), up(aperture_whorl(p)?)?));
+    out.push(("fig-10.10-aperture".into(), up(aperture(p)?)?));
 
     // Figure 10.11: the opening cut in the last whorl (its three sections, so the opening
     // shows as the last third of it), then with the inside wall.
     let last_sections: Vec<Node> = (1..=p.v_count)
         .map(|v| vb_whorl(p, seed, last_w, v))
-        .collect();
-    let opened = body_with_opening(p, body_from_sections(last_sections));
-    out.push(("fig-10.11-opening".into(), up(opened.clone())));
-    let walled = match inside_wall(p) {
+        .collect::<Result<_, _>>()?;
+    let opened = body_with_opening(p, body_from_sections(last_sections)?)?;
+    out.push(("fig-10.11-opening".into(), up(opened.clone())?));
+    let walled = match inside_wall(p)? {
         Some(w) => Node::union(vec![opened, w]),
         None => opened,
     };
-    out.push(("fig-10.11-inside-wall".into(), up(walled)));
+    out.push(("fig-10.11-inside-wall".into(), up(walled)?));
 
     let hollow = MurexParams {
         wall: p.wall.or(Some(FIGURE_WALL)),
         ..p.clone()
     };
-    out.push((SECTION_PANEL.into(), murex(&hollow, seed)));
+    out.push((SECTION_PANEL.into(), murex(&hollow, seed)?));
 
-    out.push(("murex".into(), murex(p, seed)));
-    out
+    out.push(("murex".into(), murex(p, seed)?));
+    Ok(out)
 }
 
 /// The set-up of figure 10.2, the hollow murex to be cut along its axis.

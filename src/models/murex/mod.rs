@@ -92,7 +92,8 @@ pub use varix::{VarixStage, b_line, spine, varix, varix_angle, varix_base, varix
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::blobtree::{Node, shell_textures};
+use crate::blobtree::{Invalid, Node, shell_textures};
+use crate::models::ParamsError;
 
 /// Part ids (set on every primitive; the `part` grid and the meshes carry them). A blend
 /// takes the part of its largest contributor, a difference that of its base, so on the
@@ -163,40 +164,43 @@ pub fn end_angle(p: &MurexParams) -> f64 {
 /// Turns a chapter-frame model upright: 180° about x (the spire now points +y, later whorls
 /// are lower, the canal points −y; a rotation, so the shell stays dextral), then about y so
 /// that the aperture of a shell ending at `end_theta` faces +z (toward a default camera).
-/// The apex stays at the origin.
-pub fn upright(node: Node, end_theta: f64) -> Node {
+/// The apex stays at the origin. An error only for an angle that is not a finite number.
+pub fn upright(node: Node, end_theta: f64) -> Result<Node, Invalid> {
     node.rotate(180.0, [1.0, 0.0, 0.0])
-        .rotate(end_theta.rem_euclid(360.0), [0.0, 1.0, 0.0])
+        .try_rotate(end_theta.rem_euclid(360.0), [0.0, 1.0, 0.0])
 }
 
 /// B_murex (eq 10.23): ((B_body − B_aperture) ∪ B_insidewall) + f_textF(B_axspinerows),
-/// turned [`upright`] (the textures only when `params.textures`). `seed` drives every random choice.
-pub fn murex(params: &MurexParams, seed: u64) -> Node {
-    upright(murex_chapter_frame(params, seed), end_angle(params))
+/// turned [`upright`] (the textures only when `params.textures`). `seed` drives every random
+/// choice.
+///
+/// The parameters may come from a user: they are checked first ([`MurexParams::validate`]:
+/// the first value out of range is the error, naming it), and every number derived from them
+/// reaches the tree through the checked (`try_`) node constructors, so values that are each
+/// in range but together leave what a node accepts (a spiral grown past the coordinates a
+/// scene may hold) are an error too ([`ParamsError::Node`]), never a panic.
+pub fn murex(params: &MurexParams, seed: u64) -> Result<Node, ParamsError> {
+    let tree = murex_chapter_frame(params, seed)?;
+    Ok(upright(tree, end_angle(params))?)
 }
 
-/// [`murex`] for parameters that came from a user: checked first (see
-/// [`MurexParams::validate`], whose bounds keep every derived number within what the node
-/// builders accept), so a bad value is an error naming it, never a panic.
-pub fn try_build(params: &MurexParams, seed: u64) -> Result<Node, String> {
+/// [`murex`] before [`upright`]: in the chapter frame (checked the same way). With
+/// `params.wall` set, B_body is [`hollow`]ed (B_body − B_cavity) before the aperture is cut.
+pub fn murex_chapter_frame(params: &MurexParams, seed: u64) -> Result<Node, ParamsError> {
     params.validate()?;
-    Ok(murex(params, seed))
-}
-
-/// [`murex`] before [`upright`]: in the chapter frame. With `params.wall` set, B_body is
-/// [`hollow`]ed (B_body − B_cavity) before the aperture is cut.
-pub fn murex_chapter_frame(params: &MurexParams, seed: u64) -> Node {
-    let shell = body_with_aperture(params, hollow(params, body(params, seed)));
-    match axial_spine_rows(params, seed) {
+    let shell = body_with_aperture(params, hollow(params, body(params, seed)?)?)?;
+    Ok(match axial_spine_rows(params, seed)? {
         Some(rows) if params.textures => {
             Node::blend(vec![shell, rows.texture_f(shell_textures().canal_spines)])
         }
         Some(rows) => Node::blend(vec![shell, rows]),
         None => shell,
-    }
+    })
 }
 
 /// The built-in `murex` model: default parameters, seed 1.
 pub fn builtin_murex() -> Node {
-    murex(&MurexParams::default(), 1)
+    // Unreachable failure: the defaults are constants, in range (the unit test
+    // `defaults_are_valid_and_round_trip`) and built by every test of tests/murex.rs.
+    murex(&MurexParams::default(), 1).expect("the default murex parameters build")
 }

@@ -42,6 +42,8 @@ use std::path::Path;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
+use crate::models::ParamsError;
+
 /// All parameters of the model (see the module doc). `Default` is the tuned model; a RON
 /// file may give any subset of the fields (the rest keep their defaults).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -275,7 +277,7 @@ pub const MAX_SIZE: f64 = 1e3;
 /// The largest spiral growth ρ (D grows by ρ per turn: beyond this a few whorls overflow).
 pub const MAX_RHO: f64 = 10.0;
 
-fn parse<T: DeserializeOwned>(key: &str, value: &str) -> Result<T, String> {
+fn parse<T: DeserializeOwned>(key: &str, value: &str) -> Result<T, ParamsError> {
     let v = value.trim();
     ron::from_str(v).or_else(|e| {
         let as_tuple = v
@@ -284,12 +286,16 @@ fn parse<T: DeserializeOwned>(key: &str, value: &str) -> Result<T, String> {
             .map(|inner| format!("({inner})"));
         as_tuple
             .and_then(|t| ron::from_str(&t).ok())
-            .ok_or_else(|| format!("bad value for murex parameter '{key}': '{value}': {e}"))
+            .ok_or_else(|| ParamsError::BadValue {
+                key: key.to_string(),
+                value: value.to_string(),
+                reason: Box::new(e),
+            })
     })
 }
 
 /// The value of `wall`: `none`/`unset` (the solid body), a number or RON's `Some(w)`.
-fn parse_wall(value: &str) -> Result<Option<f64>, String> {
+fn parse_wall(value: &str) -> Result<Option<f64>, ParamsError> {
     match value.trim() {
         "none" | "None" | "unset" => Ok(None),
         v => parse::<f64>("wall", v)
@@ -304,15 +310,10 @@ macro_rules! param_fields {
         pub const PARAM_NAMES: &[&str] = &[$(stringify!($f)),*];
 
         impl MurexParams {
-            fn set_field(&mut self, key: &str, value: &str) -> Result<(), String> {
+            fn set_field(&mut self, key: &str, value: &str) -> Result<(), ParamsError> {
                 match key {
                     $(stringify!($f) => self.$f = parse(key, value)?,)*
-                    _ => {
-                        return Err(format!(
-                            "unknown murex parameter '{key}'; the parameters are: {}",
-                            PARAM_NAMES.join(", ")
-                        ))
-                    }
+                    _ => return Err(ParamsError::UnknownKey(key.to_string())),
                 }
                 Ok(())
             }
@@ -379,22 +380,30 @@ param_fields!(
 impl MurexParams {
     /// Reads a RON file holding a (possibly partial) `MurexParams` struct, e.g.
     /// `(w_count: 5, canal_length: 4.0)`, and validates it.
-    pub fn from_ron_file(path: impl AsRef<Path>) -> Result<MurexParams, String> {
+    pub fn from_ron_file(path: impl AsRef<Path>) -> Result<MurexParams, ParamsError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read murex parameters {}: {e}", path.display()))?;
-        MurexParams::from_ron_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+        let text = std::fs::read_to_string(path).map_err(|e| ParamsError::Read {
+            path: path.to_path_buf(),
+            reason: e,
+        })?;
+        MurexParams::from_ron_str(&text).map_err(|e| ParamsError::InFile {
+            path: path.to_path_buf(),
+            reason: Box::new(e),
+        })
     }
 
     /// Parses RON text (see [`MurexParams::from_ron_file`]).
-    pub fn from_ron_str(text: &str) -> Result<MurexParams, String> {
-        let p: MurexParams = ron::from_str(text).map_err(|e| e.to_string())?;
+    pub fn from_ron_str(text: &str) -> Result<MurexParams, ParamsError> {
+        let p: MurexParams = ron::from_str(text).map_err(|e| ParamsError::Syntax(Box::new(e)))?;
         p.validate()?;
         Ok(p)
     }
 
     /// The parameters as RON text (every field).
     pub fn to_ron_string(&self) -> String {
+        // Unreachable failure: RON serialises every value of these field types (numbers,
+        // NaN and infinities included, lists, tuples, booleans, an option); it fails only for
+        // maps with non-string keys and custom serialisers, which the struct has none of.
         ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
             .expect("plain data serialises")
     }
@@ -403,29 +412,32 @@ impl MurexParams {
     /// (`canal_length`, `3`), a list (`[6, 5, 6]`, `[[0.9, 0.7], …]`). On an unknown key, a
     /// value of the wrong type or a value that breaks a rule, returns the reason and leaves
     /// the parameters unchanged.
-    pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), ParamsError> {
         let mut next = self.clone();
         if key.trim() == "wall" {
             next.wall = parse_wall(value)?;
         } else {
             next.set_field(key.trim(), value)?;
         }
-        next.validate()
-            .map_err(|e| format!("murex parameter '{}' = '{value}': {e}", key.trim()))?;
+        next.validate().map_err(|e| ParamsError::Refused {
+            key: key.trim().to_string(),
+            value: value.to_string(),
+            reason: Box::new(e),
+        })?;
         *self = next;
         Ok(())
     }
 
     /// [`MurexParams::set`] from one `key=value` string (the form of `--param`).
-    pub fn set_assignment(&mut self, assignment: &str) -> Result<(), String> {
-        let (k, v) = assignment.split_once('=').ok_or_else(|| {
-            format!("expected key=value for a murex parameter, got '{assignment}'")
-        })?;
+    pub fn set_assignment(&mut self, assignment: &str) -> Result<(), ParamsError> {
+        let (k, v) = assignment
+            .split_once('=')
+            .ok_or_else(|| ParamsError::NotAssignment(assignment.to_string()))?;
         self.set(k, v)
     }
 
     /// Checks the rules the types cannot hold; the first violation, in words.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ParamsError> {
         // Sizes and positions are bounded on both sides so that every number derived from
         // them (products, quotients such as taper = n/δ, the spiral's growth) stays within
         // what the node constructors accept: a parameter is refused here, with its name,
@@ -434,8 +446,9 @@ impl MurexParams {
             if v.is_finite() && (MIN_SIZE..=MAX_SIZE).contains(&v) {
                 Ok(())
             } else {
-                Err(format!(
-                    "{name} must be a number within [{MIN_SIZE:e}, {MAX_SIZE:e}], got {v}"
+                Err(ParamsError::range(
+                    name,
+                    format!("{name} must be a number within [{MIN_SIZE:e}, {MAX_SIZE:e}], got {v}"),
                 ))
             }
         };
@@ -443,8 +456,11 @@ impl MurexParams {
             if v.is_finite() && v.abs() <= MAX_SIZE {
                 Ok(())
             } else {
-                Err(format!(
-                    "{name} must be a finite number of magnitude at most {MAX_SIZE:e}, got {v}"
+                Err(ParamsError::range(
+                    name,
+                    format!(
+                        "{name} must be a finite number of magnitude at most {MAX_SIZE:e}, got {v}"
+                    ),
                 ))
             }
         };
@@ -452,44 +468,50 @@ impl MurexParams {
             if (0.0..=1.0).contains(&v) {
                 Ok(())
             } else {
-                Err(format!("{name} must be within [0, 1], got {v}"))
+                Err(ParamsError::range(
+                    name,
+                    format!("{name} must be within [0, 1], got {v}"),
+                ))
             }
         };
         if !(self.beta >= 1.0 && self.beta <= 89.0) {
-            return Err(format!(
-                "beta must be within [1, 89] degrees, got {}",
-                self.beta
+            return Err(ParamsError::range(
+                "beta",
+                format!("beta must be within [1, 89] degrees, got {}", self.beta),
             ));
         }
         if !(self.rho > 1.0 && self.rho <= MAX_RHO) {
-            return Err(format!(
-                "rho must be > 1 and at most {MAX_RHO}, got {}",
-                self.rho
+            return Err(ParamsError::range(
+                "rho",
+                format!("rho must be > 1 and at most {MAX_RHO}, got {}", self.rho),
             ));
         }
         pos("r0", self.r0)?;
         if !(1..=64).contains(&self.w_count) {
-            return Err(format!(
-                "w_count must be within [1, 64], got {}",
-                self.w_count
+            return Err(ParamsError::range(
+                "w_count",
+                format!("w_count must be within [1, 64], got {}", self.w_count),
             ));
         }
         if !(1..=12).contains(&self.v_count) {
-            return Err(format!(
-                "v_count must be within [1, 12], got {}",
-                self.v_count
+            return Err(ParamsError::range(
+                "v_count",
+                format!("v_count must be within [1, 12], got {}", self.v_count),
             ));
         }
         if !(1..=64).contains(&self.g_count) {
-            return Err(format!(
-                "g_count must be within [1, 64], got {}",
-                self.g_count
+            return Err(ParamsError::range(
+                "g_count",
+                format!("g_count must be within [1, 64], got {}", self.g_count),
             ));
         }
         if !(self.theta_varix > 0.0 && self.theta_varix <= 360.0) {
-            return Err(format!(
-                "theta_varix must be within (0, 360] degrees, got {}",
-                self.theta_varix
+            return Err(ParamsError::range(
+                "theta_varix",
+                format!(
+                    "theta_varix must be within (0, 360] degrees, got {}",
+                    self.theta_varix
+                ),
             ));
         }
         pos("g_point_radius", self.g_point_radius)?;
@@ -500,65 +522,92 @@ impl MurexParams {
         pos("canal_radius", self.canal_radius)?;
         pos("canal_tip_radius", self.canal_tip_radius)?;
         if self.canal_tip_radius > self.canal_radius {
-            return Err(format!(
-                "canal_tip_radius ({}) must not exceed canal_radius ({}): the taper only narrows",
-                self.canal_tip_radius, self.canal_radius
+            return Err(ParamsError::range(
+                "canal_tip_radius",
+                format!(
+                    "canal_tip_radius ({}) must not exceed canal_radius ({}): the taper only narrows",
+                    self.canal_tip_radius, self.canal_radius
+                ),
             ));
         }
         if self.canal_tilt.is_nan() || self.canal_tilt.abs() > 180.0 {
-            return Err(format!(
-                "canal_tilt must be within [-180, 180] degrees, got {}",
-                self.canal_tilt
+            return Err(ParamsError::range(
+                "canal_tilt",
+                format!(
+                    "canal_tilt must be within [-180, 180] degrees, got {}",
+                    self.canal_tilt
+                ),
             ));
         }
         if self.canal_bend.is_nan() || self.canal_bend.abs() > 180.0 {
-            return Err(format!(
-                "canal_bend must be within [-180, 180] degrees, got {}",
-                self.canal_bend
+            return Err(ParamsError::range(
+                "canal_bend",
+                format!(
+                    "canal_bend must be within [-180, 180] degrees, got {}",
+                    self.canal_bend
+                ),
             ));
         }
         if !(0.05..=1.0).contains(&self.canal_bend_length) {
-            return Err(format!(
-                "canal_bend_length must be within [0.05, 1], got {}",
-                self.canal_bend_length
+            return Err(ParamsError::range(
+                "canal_bend_length",
+                format!(
+                    "canal_bend_length must be within [0.05, 1], got {}",
+                    self.canal_bend_length
+                ),
             ));
         }
         pos("spine_radius", self.spine_radius)?;
         if self.spine_bend_degrees.is_nan() || self.spine_bend_degrees.abs() > 180.0 {
-            return Err(format!(
-                "spine_bend_degrees must be within [-180, 180], got {}",
-                self.spine_bend_degrees
+            return Err(ParamsError::range(
+                "spine_bend_degrees",
+                format!(
+                    "spine_bend_degrees must be within [-180, 180], got {}",
+                    self.spine_bend_degrees
+                ),
             ));
         }
         pos("spine_bend_distance", self.spine_bend_distance)?;
         pos("spine_z_scale", self.spine_z_scale)?;
         if !(self.spine_taper_x >= 0.0 && self.spine_taper_x <= MAX_SIZE) {
-            return Err(format!(
-                "spine_taper_x must be within [0, {MAX_SIZE:e}], got {}",
-                self.spine_taper_x
+            return Err(ParamsError::range(
+                "spine_taper_x",
+                format!(
+                    "spine_taper_x must be within [0, {MAX_SIZE:e}], got {}",
+                    self.spine_taper_x
+                ),
             ));
         }
         if !(self.spine_taper_z >= 0.0 && self.spine_taper_z <= MAX_SIZE) {
-            return Err(format!(
-                "spine_taper_z must be within [0, {MAX_SIZE:e}], got {}",
-                self.spine_taper_z
+            return Err(ParamsError::range(
+                "spine_taper_z",
+                format!(
+                    "spine_taper_z must be within [0, {MAX_SIZE:e}], got {}",
+                    self.spine_taper_z
+                ),
             ));
         }
         pos("r_a", self.r_a)?;
         if self.spine_angles.len() != self.w_count || self.spine_sizes.len() != self.w_count {
-            return Err(format!(
-                "spine_angles and spine_sizes need one list per whorl (w_count = {}), got {} and {}",
-                self.w_count,
-                self.spine_angles.len(),
-                self.spine_sizes.len()
+            return Err(ParamsError::range(
+                "spine_angles",
+                format!(
+                    "spine_angles and spine_sizes need one list per whorl (w_count = {}), got {} and {}",
+                    self.w_count,
+                    self.spine_angles.len(),
+                    self.spine_sizes.len()
+                ),
             ));
         }
         for (w, (a, s)) in self.spine_angles.iter().zip(&self.spine_sizes).enumerate() {
             if a.len() != s.len() {
-                return Err(format!(
-                    "whorl {w}: spine_angles has {} spines but spine_sizes has {}",
-                    a.len(),
-                    s.len()
+                return Err(ParamsError::range(
+                    "spine_angles",
+                    format!(
+                        "whorl {w}: spine_angles has {} spines but spine_sizes has {}",
+                        a.len(),
+                        s.len()
+                    ),
                 ));
             }
             for &x in a {
@@ -571,9 +620,9 @@ impl MurexParams {
         pos("ridge_ring_radius", self.ridge_ring_radius)?;
         pos("ridge_radius", self.ridge_radius)?;
         if !(1.0..=64.0).contains(&self.blend_n) {
-            return Err(format!(
-                "blend_n must be within [1, 64], got {}",
-                self.blend_n
+            return Err(ParamsError::range(
+                "blend_n",
+                format!("blend_n must be within [1, 64], got {}", self.blend_n),
             ));
         }
         pos("bump_radius", self.bump_radius)?;
@@ -582,27 +631,36 @@ impl MurexParams {
         }
         pos("bump_r_a", self.bump_r_a)?;
         if !(0.0..=0.3).contains(&self.bump_jitter) {
-            return Err(format!(
-                "bump_jitter must be within [0, 0.3], got {}",
-                self.bump_jitter
+            return Err(ParamsError::range(
+                "bump_jitter",
+                format!(
+                    "bump_jitter must be within [0, 0.3], got {}",
+                    self.bump_jitter
+                ),
             ));
         }
         if !(0.0..=4.0).contains(&self.bump_polar_boost) {
-            return Err(format!(
-                "bump_polar_boost must be within [0, 4], got {}",
-                self.bump_polar_boost
+            return Err(ParamsError::range(
+                "bump_polar_boost",
+                format!(
+                    "bump_polar_boost must be within [0, 4], got {}",
+                    self.bump_polar_boost
+                ),
             ));
         }
         if self.bump_sets > 64 {
-            return Err(format!(
-                "bump_sets must be at most 64, got {}",
-                self.bump_sets
+            return Err(ParamsError::range(
+                "bump_sets",
+                format!("bump_sets must be at most 64, got {}", self.bump_sets),
             ));
         }
         if self.axial_counts.is_empty() || self.axial_counts.iter().any(|&c| c > 64) {
-            return Err(format!(
-                "axial_counts needs at least one entry, each at most 64, got {:?}",
-                self.axial_counts
+            return Err(ParamsError::range(
+                "axial_counts",
+                format!(
+                    "axial_counts needs at least one entry, each at most 64, got {:?}",
+                    self.axial_counts
+                ),
             ));
         }
         frac("axial_span[0]", self.axial_span[0])?;
@@ -614,22 +672,31 @@ impl MurexParams {
         fin("axial_tilt", self.axial_tilt)?;
         let [b0, b1] = self.axial_bend_range;
         if !(b0 >= 0.0 && b0 <= b1 && b1 <= 90.0) {
-            return Err(format!(
-                "axial_bend_range must be [lo, hi] with 0 <= lo <= hi <= 90, got {:?}",
-                [b0, b1]
+            return Err(ParamsError::range(
+                "axial_bend_range",
+                format!(
+                    "axial_bend_range must be [lo, hi] with 0 <= lo <= hi <= 90, got {:?}",
+                    [b0, b1]
+                ),
             ));
         }
         let [c0, c1] = self.axial_bend_count;
         if !(c0 <= c1 && c1 <= 8) {
-            return Err(format!(
-                "axial_bend_count must be [lo, hi] with lo <= hi <= 8, got {:?}",
-                [c0, c1]
+            return Err(ParamsError::range(
+                "axial_bend_count",
+                format!(
+                    "axial_bend_count must be [lo, hi] with lo <= hi <= 8, got {:?}",
+                    [c0, c1]
+                ),
             ));
         }
         if !(1..=64).contains(&self.aperture_count) {
-            return Err(format!(
-                "aperture_count must be within [1, 64], got {}",
-                self.aperture_count
+            return Err(ParamsError::range(
+                "aperture_count",
+                format!(
+                    "aperture_count must be within [1, 64], got {}",
+                    self.aperture_count
+                ),
             ));
         }
         pos("aperture_shrink", self.aperture_shrink)?;
@@ -637,16 +704,22 @@ impl MurexParams {
         pos("aperture_canal_length", self.aperture_canal_length)?;
         frac("aperture_cone_reach", self.aperture_cone_reach)?;
         if !(self.aperture_cone_radius >= 0.0 && self.aperture_cone_radius <= MAX_SIZE) {
-            return Err(format!(
-                "aperture_cone_radius must be within [0, {MAX_SIZE:e}], got {}",
-                self.aperture_cone_radius
+            return Err(ParamsError::range(
+                "aperture_cone_radius",
+                format!(
+                    "aperture_cone_radius must be within [0, {MAX_SIZE:e}], got {}",
+                    self.aperture_cone_radius
+                ),
             ));
         }
         pos("aperture_cone_round", self.aperture_cone_round)?;
         if self.inside_wall_count > 64 {
-            return Err(format!(
-                "inside_wall_count must be at most 64, got {}",
-                self.inside_wall_count
+            return Err(ParamsError::range(
+                "inside_wall_count",
+                format!(
+                    "inside_wall_count must be at most 64, got {}",
+                    self.inside_wall_count
+                ),
             ));
         }
         frac("inside_wall_reach", self.inside_wall_reach)?;

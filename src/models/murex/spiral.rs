@@ -16,7 +16,7 @@
 
 use glam::DVec3;
 
-use crate::blobtree::Node;
+use crate::blobtree::{Invalid, Node};
 
 /// The helico-spiral R(θ) = R₀ρ^(θ/360°), H(θ) = R(θ)·cot β, D(θ) (eq 10.1–10.3). Angles
 /// in degrees.
@@ -98,12 +98,13 @@ impl HelicoSpiral {
     }
 
     /// P(B, θ) = f_rot(θ, a_y) · f_transl(R(θ), H(θ), 0) · f_scale(D(θ), D(θ), D(θ)) · B
-    /// (eq 10.6): scale by D, move out to the spiral point, turn about the axis.
-    pub fn place(&self, b: Node, theta: f64) -> Node {
+    /// (eq 10.6): scale by D, move out to the spiral point, turn about the axis. An error
+    /// when D, R or H leave what the node constructors accept (a spiral grown too far).
+    pub fn place(&self, b: Node, theta: f64) -> Result<Node, Invalid> {
         let d = self.size(theta);
-        b.scale([d, d, d])
-            .translate([self.radius(theta), self.height(theta), 0.0])
-            .rotate(theta, [0.0, 1.0, 0.0])
+        b.try_scale([d, d, d])?
+            .try_translate([self.radius(theta), self.height(theta), 0.0])?
+            .try_rotate(theta, [0.0, 1.0, 0.0])
     }
 }
 

@@ -3,12 +3,12 @@
 
 use super::params::MurexParams;
 use super::{color, part, section_index};
-use crate::blobtree::Node;
+use crate::blobtree::{Invalid, Node};
 
 /// B_line (eq 10.5): the unit line, a segment from the origin to (0, 1, 0), with visible
 /// radius `radius`.
-pub fn b_line(radius: f64) -> Node {
-    Node::segment([0.0; 3], [0.0, 1.0, 0.0], radius)
+pub fn b_line(radius: f64) -> Result<Node, Invalid> {
+    Node::try_segment([0.0; 3], [0.0, 1.0, 0.0], radius)
 }
 
 /// B_spine_i^w = f_bend(30, 4) · f_rot(−90, a_z) · f_taperZ(8/δ) · f_taperX(4/δ) ·
@@ -16,28 +16,28 @@ pub fn b_line(radius: f64) -> Node {
 /// base 3× wider along z (the spiral, once placed) and its tip of the same thickness
 /// whatever δ (the taper is inversely proportional to the length). The chapter's constants
 /// are the parameters `spine_bend_*`, `spine_taper_*` and `spine_z_scale`.
-pub fn spine(p: &MurexParams, delta: f64) -> Node {
+pub fn spine(p: &MurexParams, delta: f64) -> Result<Node, Invalid> {
     spine_shaped(p, delta, true)
 }
 
 /// [`spine`], or with `shaped` false the plain bent tapered line of figure 10.7 (left and
 /// centre): no z-scale, equal taper along x and z.
-fn spine_shaped(p: &MurexParams, delta: f64, shaped: bool) -> Node {
+fn spine_shaped(p: &MurexParams, delta: f64, shaped: bool) -> Result<Node, Invalid> {
     let (zs, tz) = if shaped {
         (p.spine_z_scale, p.spine_taper_z)
     } else {
         (1.0, p.spine_taper_x)
     };
-    let line = b_line(p.spine_radius)
+    let line = b_line(p.spine_radius)?
         .with_part(part::VARIX)
         .with_color(color::VARIX)
-        .scale([1.0, delta, zs])
-        .taper(p.spine_taper_x / delta, tz / delta)
+        .try_scale([1.0, delta, zs])?
+        .try_taper(p.spine_taper_x / delta, tz / delta)?
         .rotate(-90.0, [0.0, 0.0, 1.0]);
     if p.spine_bend_degrees != 0.0 {
-        line.bend(p.spine_bend_degrees, p.spine_bend_distance)
+        line.try_bend(p.spine_bend_degrees, p.spine_bend_distance)
     } else {
-        line
+        Ok(line)
     }
 }
 
@@ -55,37 +55,42 @@ pub enum VarixStage {
 /// B_varix^w = f_transf(B_circle) ⊕3 ⊕3_{i=1}^{s_count} f_rot(α_i, a_z)(f_transl(r_a, 0,
 /// 0)(B_spine_i^w)) (eq 10.11), in the section frame: the ridge is a circle of radius
 /// `ridge_ring_radius` around the cross-section (in the xy-plane).
-pub fn varix_base(p: &MurexParams, w: usize) -> Node {
+pub fn varix_base(p: &MurexParams, w: usize) -> Result<Node, Invalid> {
     varix_base_staged(p, w, VarixStage::Final)
 }
 
 /// [`varix_base`] at one of the stages of figure 10.7.
-pub fn varix_base_staged(p: &MurexParams, w: usize, stage: VarixStage) -> Node {
+pub fn varix_base_staged(p: &MurexParams, w: usize, stage: VarixStage) -> Result<Node, Invalid> {
     let shaped = stage == VarixStage::Final;
     let mut parts: Vec<Node> = Vec::new();
     if stage != VarixStage::Spines || p.s_count(w) == 0 {
         parts.push(
-            Node::circle(
+            Node::try_circle(
                 [0.0; 3],
                 [0.0, 0.0, 1.0],
                 p.ridge_ring_radius,
                 p.ridge_radius,
-            )
+            )?
             .with_part(part::VARIX)
             .with_color(color::VARIX),
         );
     }
-    for (&alpha, &delta) in p.spine_angles[w].iter().zip(&p.spine_sizes[w]) {
+    let (angles, sizes) = (p.spine_angles.get(w), p.spine_sizes.get(w));
+    for (&alpha, &delta) in angles
+        .into_iter()
+        .flatten()
+        .zip(sizes.into_iter().flatten())
+    {
         parts.push(
-            spine_shaped(p, delta, shaped)
-                .translate([p.r_a, 0.0, 0.0])
-                .rotate(alpha, [0.0, 0.0, 1.0]),
+            spine_shaped(p, delta, shaped)?
+                .try_translate([p.r_a, 0.0, 0.0])?
+                .try_rotate(alpha, [0.0, 0.0, 1.0])?,
         );
     }
     if shaped {
-        Node::super_blend(p.blend_n, parts)
+        Node::try_super_blend(p.blend_n, parts)
     } else {
-        Node::blend(parts)
+        Ok(Node::blend(parts))
     }
 }
 
@@ -96,6 +101,6 @@ pub fn varix_angle(p: &MurexParams, w: usize, v: usize) -> f64 {
 }
 
 /// B_varix_v^w = P(B_varix^w, (3w + v)θ_varix) (eq 10.12).
-pub fn varix(p: &MurexParams, w: usize, v: usize) -> Node {
-    p.spiral().place(varix_base(p, w), varix_angle(p, w, v))
+pub fn varix(p: &MurexParams, w: usize, v: usize) -> Result<Node, Invalid> {
+    p.spiral().place(varix_base(p, w)?, varix_angle(p, w, v))
 }

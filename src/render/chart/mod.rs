@@ -1,9 +1,9 @@
-//! Charts drawn with the renderer: the thickness histogram ([`histogram`]), the colour scale
+//! Charts drawn with the renderer: the thickness histogram (`histogram`), the colour scale
 //! of thickness pictures ([`ColorScale`]: thin red through yellow and green to thick blue,
 //! saturated purple), the surface colours it gives a level set ([`surface_colors`]) and its
 //! legend ([`legend`]).
 
-pub mod histogram;
+mod histogram;
 
 use glam::{IVec3, Vec3};
 use rayon::prelude::*;

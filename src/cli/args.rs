@@ -1,0 +1,76 @@
+//! The model arguments, declared once and flattened into every command that builds a model
+//! (`build`, `plan`, `render`, `thickness`): which model (`--seed`, `--param`, `--params`)
+//! and how finely (`--res` or `--voxel-size`, `--band`).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+use whorl::pipeline::{BuildOptions, ModelParams, ModelSpec, Resolution};
+use whorl::sample::DEFAULT_BAND;
+
+/// `--res`/`--voxel-size`, `--band`, `--seed`, `--param`, `--params`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct ModelArgs {
+    /// Voxels along the longest side of the model's surface bounding box.
+    #[arg(long, default_value_t = 256, conflicts_with = "voxel_size")]
+    pub res: u32,
+    /// The voxel size in world units (instead of --res).
+    #[arg(long)]
+    pub voxel_size: Option<f64>,
+    /// Half width of the narrow band, in voxels.
+    #[arg(long, default_value_t = DEFAULT_BAND)]
+    pub band: f64,
+    /// Seed of the model's random choices (models without any ignore it; `murex` draws its
+    /// bump jitter and axial spine bends from it).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Override one model parameter, KEY=VALUE with a RON value (repeatable; applied after
+    /// --params). Only models with parameters (`murex`) take them.
+    #[arg(long = "param", value_name = "KEY=VALUE")]
+    pub params: Vec<String>,
+    /// A RON file of model parameters (any subset of the fields, e.g. `(w_count: 5)`).
+    #[arg(long = "params", value_name = "FILE.ron")]
+    pub param_file: Option<PathBuf>,
+}
+
+impl ModelArgs {
+    /// `--res` or `--voxel-size`.
+    pub fn resolution(&self) -> Resolution {
+        match self.voxel_size {
+            Some(h) => Resolution::VoxelSize(h),
+            None => Resolution::Voxels(self.res),
+        }
+    }
+
+    /// `--res` when the resolution is given in voxels (for reports).
+    pub fn res_given(&self) -> Option<u32> {
+        self.voxel_size.is_none().then_some(self.res)
+    }
+
+    /// The library's build options: the resolution and band, the defaults otherwise.
+    pub fn build_options(&self) -> BuildOptions {
+        BuildOptions {
+            resolution: self.resolution(),
+            band: self.band,
+            ..BuildOptions::default()
+        }
+    }
+
+    /// MODEL with the seed and parameters (`--params FILE`, then each `--param KEY=VALUE`),
+    /// as the library resolves it ([`ModelSpec::from_arg`]).
+    pub fn spec(&self, model: &str) -> Result<ModelSpec> {
+        Ok(ModelSpec::from_arg(
+            model,
+            self.seed,
+            ModelParams {
+                file: self.param_file.clone(),
+                assignments: self.params.clone(),
+            },
+        )?)
+    }
+
+    /// The parameter file, if given (an input every command checks before its work).
+    pub fn param_file(&self) -> Option<&Path> {
+        self.param_file.as_deref()
+    }
+}
