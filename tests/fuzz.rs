@@ -37,9 +37,11 @@ const CHILD: &str = "WHORL_FUZZ_CHILD";
 const BASES: &str = "WHORL_FUZZ_BASES";
 /// Address-space cap of a child, KiB (4 GiB).
 const AS_LIMIT_KB: u64 = 4 << 20;
-/// Watchdog of one input, seconds (inputs take milliseconds; a stage whose work is not bounded
-/// by its input's size takes longer).
-const INPUT_SECONDS: u32 = 30;
+/// Watchdog of one input, seconds. Most inputs take milliseconds; the slowest seen (grid seed
+/// 44, a mutated grid with millions of interior voxels) 5.5 s on one thread at load 9, 4.6 s
+/// of it in thickness. A stage whose work is not bounded by its input's size takes longer and is
+/// killed here.
+const INPUT_SECONDS: u32 = 15;
 /// The line a child prints when its input ran to the end.
 const DONE: &str = "fuzz input done:";
 /// The longest scene text tried, bytes (keeps every build small: a few hundred nodes).
@@ -121,8 +123,12 @@ fn drive(test: &str, target: &str, envs: &[(&str, &str)]) {
     let (mut tried, mut refused) = (0u64, 0u64);
     let mut failures = Vec::new();
     let mut seed = first;
+    let mut slowest = (Duration::ZERO, first);
     while t0.elapsed() < budget && failures.len() < MAX_FAILURES {
-        match run_child(test, target, seed, envs) {
+        let started = Instant::now();
+        let outcome = run_child(test, target, seed, envs);
+        slowest = slowest.max((started.elapsed(), seed));
+        match outcome {
             Outcome::Done(word) => {
                 if word.starts_with("refused") {
                     refused += 1;
@@ -136,11 +142,13 @@ fn drive(test: &str, target: &str, envs: &[(&str, &str)]) {
         seed += 1;
     }
     let summary = format!(
-        "fuzz {target}: {tried} inputs (seeds {first}..{}) in {:.1} s: {refused} refused with an error, {} went through, {} failed",
+        "fuzz {target}: {tried} inputs (seeds {first}..{}) in {:.1} s: {refused} refused with an error, {} went through, {} failed; slowest seed {} took {:.2} s of the {INPUT_SECONDS} s watchdog",
         seed.saturating_sub(1),
         t0.elapsed().as_secs_f64(),
         tried - refused - failures.len() as u64,
-        failures.len()
+        failures.len(),
+        slowest.1,
+        slowest.0.as_secs_f64()
     );
     println!("{summary}");
     eprintln!("{summary}");
@@ -765,8 +773,17 @@ fn grid_input(seed: u64, bases: &Path) -> String {
 #[test]
 fn fuzz_grids() {
     if let Some(seed) = child_seed("grid") {
-        let dir = std::env::var(BASES).expect("the bases folder");
-        let word = grid_input(seed, Path::new(&dir));
+        // A replay by hand (no driver) writes the base files itself.
+        let own;
+        let dir = match std::env::var(BASES) {
+            Ok(d) => PathBuf::from(d),
+            Err(_) => {
+                own = tempfile::tempdir().unwrap();
+                write_bases(own.path());
+                own.path().to_path_buf()
+            }
+        };
+        let word = grid_input(seed, &dir);
         println!("{DONE} {word}");
         return;
     }

@@ -642,6 +642,29 @@ mod tests {
         }
     }
 
+    /// Far from the origin a sphere-tracing step is below the precision of `t` (the f32 spacing
+    /// at 3·10⁷ is 2 voxels, the steps near the band are under one): each step must still move
+    /// the ray, so it reaches the ball in a few steps instead of spending `MAX_STEPS` in place.
+    #[test]
+    fn steps_lost_to_rounding_still_move_the_ray() {
+        for t in [1.0f32, 3e7, 1e30] {
+            assert!(advance(t, t + 0.25) > t, "{t}");
+        }
+        // Non-finite or non-positive parameters take the computed value as it is.
+        assert_eq!(advance(0.0, 0.0), 0.0);
+        assert!(advance(f32::INFINITY, f32::INFINITY).is_infinite());
+
+        let g = ball(20.0, 3.0);
+        let mut f = Field::new(&g, 1.0, None);
+        let mut st = TraceStats::default();
+        let o = Vec3A::new(-3e7, 0.3, 0.2);
+        let t = trace(&mut f, o, Vec3A::X, 1e8, &mut st).expect("the ball is hit");
+        let x = o.x + t;
+        // The hit is as exact as f32 can place it at this distance (a few spacings).
+        assert!((x + 20.0).abs() <= 8.0, "hit at x = {x}");
+        assert!(st.steps < 1_000, "{st:?}");
+    }
+
     #[test]
     fn exit_and_clip() {
         let t = exit(Vec3A::new(1.5, 2.0, 3.0), Vec3A::X, IVec3::ZERO, 8);
