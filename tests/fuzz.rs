@@ -38,7 +38,7 @@ const BASES: &str = "WHORL_FUZZ_BASES";
 /// Address-space cap of a child, KiB (4 GiB).
 const AS_LIMIT_KB: u64 = 4 << 20;
 /// Watchdog of one input, seconds. Most inputs take milliseconds; the slowest seen (grid seed
-/// 44, a mutated grid with millions of interior voxels) 5.5 s on one thread at load 9, 4.6 s
+/// 44, a mutated base grid) 5.5 s on one thread at load 9, 4.6 s
 /// of it in thickness. A stage whose work is not bounded by its input's size takes longer and is
 /// killed here.
 const INPUT_SECONDS: u32 = 15;
