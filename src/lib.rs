@@ -28,6 +28,7 @@
 
 pub mod blobtree;
 pub mod color;
+pub mod figures;
 mod file;
 pub mod grid;
 pub mod io;
