@@ -22,7 +22,8 @@
 //! The layers (see ARCHITECTURE.md): [`blobtree`] (model, bounds) → [`sample`] (adaptive
 //! octree sampling) → [`grid`] (sparse 5-4-3 tree, a data structure) → [`level_set`] (the
 //! narrow band, thickness) and the stages ([`ops`], [`mesh`], [`render`]) → [`io`] (file
-//! formats) → [`pipeline`] (what to build and how: the one path every command takes).
+//! formats) → [`pipeline`] (what to build and how: the one path every command takes) →
+//! [`figures`] (the chapter's figures, drawn from pipeline builds).
 //! Stages depend downward only. The command line is a thin binary over [`pipeline`].
 #![warn(missing_docs)]
 
