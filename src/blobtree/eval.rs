@@ -221,20 +221,12 @@ impl Evaluator {
             let src = &src[sr.parent as usize * n..sr.parent as usize * n + n];
             let dst = &mut dst[..n];
             if want.gradient {
-                let lin = sp.pre.matrix3;
                 let (jsrc, jdst) = self.jac.split_at_mut(slot * n);
                 let jsrc = &jsrc[sr.parent as usize * n..sr.parent as usize * n + n];
-                for i in 0..n {
-                    let (q, j) = sp
-                        .warp
-                        .inverse_with_jacobian(sp.pre.transform_point3a(src[i]));
-                    dst[i] = q;
-                    jdst[i] = j * lin * jsrc[i];
-                }
+                sp.warp
+                    .inverse_with_jacobian_many(&sp.pre, src, jsrc, dst, &mut jdst[..n]);
             } else {
-                for i in 0..n {
-                    dst[i] = sp.warp.inverse(sp.pre.transform_point3a(src[i]));
-                }
+                sp.warp.inverse_many(&sp.pre, src, dst);
             }
         }
         if !want.gradient {
@@ -678,7 +670,7 @@ impl Model {
 #[inline(never)]
 fn field_soa(pr: &super::model::Prim, soa: &[f32], f: &mut [f32]) -> bool {
     use super::falloff::Falloff;
-    use super::skeleton::Shape;
+    use super::skeleton::{Shape, any_perpendicular};
     let n = f.len();
     let (xs, rest) = soa.split_at(n);
     let (ys, zs) = rest.split_at(n);
@@ -737,7 +729,145 @@ fn field_soa(pr: &super::model::Prim, soa: &[f32], f: &mut [f32]) -> bool {
                 (x - (ax + bx * t), y - (ay + by * t), z - (az + bz * t))
             })
         }
-        _ => return false,
+        Shape::RoundCone {
+            a,
+            axis,
+            h,
+            r1,
+            r2,
+            sb,
+            sa,
+            rmax,
+        } => {
+            let [ax, ay, az] = a.to_array();
+            let [nx, ny, nz] = axis.to_array();
+            let [px, py, pz] = any_perpendicular(axis).to_array();
+            let (sah, degenerate) = (sa * h, h == 0.0);
+            run!(|x: f32, y: f32, z: f32| {
+                // `Shape::offset`'s three cases, each computed, then selected.
+                let (wx, wy, wz) = (x - ax, y - ay, z - az);
+                let t = (wx * nx + wy * ny) + wz * nz;
+                let (rx, ry, rz) = (wx - nx * t, wy - ny * t, wz - nz * t);
+                let d = (rx * nx + ry * ny) + rz * nz;
+                let (rx, ry, rz) = (rx - nx * d, ry - ny * d, rz - nz * d);
+                let r = ((rx * rx + ry * ry) + rz * rz).sqrt();
+                let k = -sb * r + sa * t;
+                // Near the start sphere.
+                let l1 = ((wx * wx + wy * wy) + wz * wz).sqrt();
+                let (sd1, d1) = (l1 - r1, safe_dir3(wx, wy, wz, l1));
+                // Near the end sphere.
+                let (bx, by, bz) = (wx - nx * h, wy - ny * h, wz - nz * h);
+                let l2 = ((bx * bx + by * by) + bz * bz).sqrt();
+                let (sd2, d2) = (l2 - r2, safe_dir3(bx, by, bz, l2));
+                // On the lateral side.
+                let rd = if r > 0.0 {
+                    (rx / r, ry / r, rz / r)
+                } else {
+                    (px, py, pz)
+                };
+                let sd3 = sa * r + sb * t - r1;
+                let d3 = (rd.0 * sa + nx * sb, rd.1 * sa + ny * sb, rd.2 * sa + nz * sb);
+                let start = degenerate || k < 0.0;
+                let end = k > sah;
+                let sd = if start {
+                    sd1
+                } else if end {
+                    sd2
+                } else {
+                    sd3
+                };
+                let dir = if start {
+                    d1
+                } else if end {
+                    d2
+                } else {
+                    d3
+                };
+                let m = (sd + rmax).max(0.0);
+                (dir.0 * m, dir.1 * m, dir.2 * m)
+            })
+        }
+        Shape::Cone {
+            base,
+            axis,
+            h,
+            b,
+            slant,
+        } => {
+            let [cx, cy, cz] = base.to_array();
+            let [nx, ny, nz] = axis.to_array();
+            let (ex, ey) = (-b / slant, h / slant);
+            run!(|x: f32, y: f32, z: f32| {
+                let (wx, wy, wz) = (x - cx, y - cy, z - cz);
+                let t = (wx * nx + wy * ny) + wz * nz;
+                let (rx, ry, rz) = (wx - nx * t, wy - ny * t, wz - nz * t);
+                let r = ((rx * rx + ry * ry) + rz * rz).sqrt();
+                let inside = t >= 0.0 && t <= h && r * h <= b * (h - t);
+                // Closest point of the meridian triangle: base or slant edge.
+                let base_r = r.clamp(0.0, b);
+                let s = ((r - b) * ex + t * ey).clamp(0.0, slant);
+                let (sx, sy) = (b + ex * s, ey * s);
+                let d_base = (r - base_r) * (r - base_r) + (t - 0.0) * (t - 0.0);
+                let d_slant = (r - sx) * (r - sx) + (t - sy) * (t - sy);
+                let on_base = d_base <= d_slant;
+                let (qr, qy) = if on_base { (base_r, 0.0) } else { (sx, sy) };
+                let rd = if r > 0.0 {
+                    (rx / r, ry / r, rz / r)
+                } else {
+                    (0.0, 0.0, 0.0)
+                };
+                let (u, v) = (r - qr, t - qy);
+                let o = (rd.0 * u + nx * v, rd.1 * u + ny * v, rd.2 * u + nz * v);
+                if inside { (0.0, 0.0, 0.0) } else { o }
+            })
+        }
+        Shape::Circle { c, n, rho } => {
+            let [cx, cy, cz] = c.to_array();
+            let [nx, ny, nz] = n.to_array();
+            let [px, py, pz] = any_perpendicular(n).to_array();
+            run!(|x: f32, y: f32, z: f32| {
+                let (vx, vy, vz) = (x - cx, y - cy, z - cz);
+                let hgt = (vx * nx + vy * ny) + vz * nz;
+                let (qx, qy, qz) = (vx - nx * hgt, vy - ny * hgt, vz - nz * hgt);
+                let e = (qx * nx + qy * ny) + qz * nz;
+                let (qx, qy, qz) = (qx - nx * e, qy - ny * e, qz - nz * e);
+                let l = ((qx * qx + qy * qy) + qz * qz).sqrt();
+                let f = rho / l;
+                let ring = (vx - qx * f, vy - qy * f, vz - qz * f);
+                // On the axis: along it with the full distance √(ρ² + h²).
+                let d = (rho * rho + hgt * hgt).sqrt();
+                let along = d * hgt.signum();
+                let axial = if hgt != 0.0 {
+                    (nx * along, ny * along, nz * along)
+                } else {
+                    (px * d, py * d, pz * d)
+                };
+                if l > 1e-20 { ring } else { axial }
+            })
+        }
+        Shape::Disc { c, n, rho } => {
+            let [cx, cy, cz] = c.to_array();
+            let [nx, ny, nz] = n.to_array();
+            run!(|x: f32, y: f32, z: f32| {
+                let (vx, vy, vz) = (x - cx, y - cy, z - cz);
+                let hgt = (vx * nx + vy * ny) + vz * nz;
+                let (qx, qy, qz) = (vx - nx * hgt, vy - ny * hgt, vz - nz * hgt);
+                let l = ((qx * qx + qy * qy) + qz * qz).sqrt();
+                let f = rho / l;
+                let rim = (vx - qx * f, vy - qy * f, vz - qz * f);
+                if l <= rho { (nx * hgt, ny * hgt, nz * hgt) } else { rim }
+            })
+        }
     }
     true
+}
+
+/// `v / l` as three coordinates, +x where `l` is 0 (as `Shape::offset`'s `safe_dir`).
+#[inline(always)]
+fn safe_dir3(x: f32, y: f32, z: f32, l: f32) -> (f32, f32, f32) {
+    if l > 0.0 {
+        (x / l, y / l, z / l)
+    } else {
+        (1.0, 0.0, 0.0)
+    }
 }

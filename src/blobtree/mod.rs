@@ -18,6 +18,7 @@
 mod bounds;
 pub use bounds::Bound;
 mod eval;
+mod fastmath;
 pub(crate) mod falloff;
 mod interval;
 mod model;

@@ -273,7 +273,8 @@ fn safe_dir(v: Vec3A, l: f32) -> Vec3A {
     if l > 0.0 { v / l } else { Vec3A::X }
 }
 
-fn any_perpendicular(n: Vec3A) -> Vec3A {
+/// A unit vector perpendicular to unit `n`.
+pub(crate) fn any_perpendicular(n: Vec3A) -> Vec3A {
     let t = if n.x.abs() < 0.9 { Vec3A::X } else { Vec3A::Y };
     (t - n * t.dot(n)).normalize()
 }

@@ -858,6 +858,8 @@ pub(crate) struct Mapped {
     pub offset: Vec2,
     /// [`Texture::mean`].
     pub mean: Vec3A,
+    /// The texture with its hashes tabulated (the same colours as `texture`).
+    compiled: Compiled,
 }
 
 impl Mapped {
@@ -868,13 +870,247 @@ impl Mapped {
             repeat: v(repeat),
             offset: v(offset),
             mean: texture.mean(),
+            compiled: Compiled::new(texture),
         }
     }
 
+    /// The colour at texture coordinates `uv` (before `repeat` and `offset`).
     #[inline]
     pub(crate) fn color(&self, uv: Vec2) -> Vec3A {
-        self.texture.color(uv * self.repeat + self.offset)
+        self.compiled.color(uv * self.repeat + self.offset)
     }
+
+    /// [`Mapped::color`] at every point of `uv`, into `out` (same length): one loop per
+    /// texture node over the batch, values identical to the point-by-point calls.
+    pub(crate) fn colors(&self, uv: &mut [Vec2], out: &mut [Vec3A]) {
+        for t in uv.iter_mut() {
+            *t = *t * self.repeat + self.offset;
+        }
+        self.compiled.colors(uv, out);
+    }
+}
+
+/// The most entries of a tabulated spot or noise lattice; larger lattices are hashed per
+/// lookup as [`Texture::color`] does.
+const MAX_TABLE: usize = 1 << 18;
+
+/// A texture prepared for evaluation: spot centres and noise lattice values, which
+/// [`Texture::color`] hashes at every lookup (4 splitmix rounds per value, 48 values per
+/// three-octave noise colour), are read from tables of the same `hash01` values, so every
+/// colour is the same bit for bit.
+#[derive(Clone, Debug, PartialEq)]
+enum Compiled {
+    /// Evaluated as [`Texture::color`].
+    Plain(Texture),
+    Spots {
+        nu: i64,
+        nv: i64,
+        r2: f32,
+        /// Jitter (x, y) of cell (i, j) at `j·nu + i`.
+        centres: Vec<[f32; 2]>,
+        a: Vec3A,
+        b: Vec3A,
+    },
+    Noise {
+        nu: i64,
+        nv: i64,
+        /// Per octave o, the lattice values of the (nu·2ᵒ) × (nv·2ᵒ) lattice, row-major in j.
+        lattice: Vec<Vec<f32>>,
+        a: Vec3A,
+        b: Vec3A,
+    },
+    Product(Box<Compiled>, Box<Compiled>),
+}
+
+impl Compiled {
+    fn new(t: &Texture) -> Compiled {
+        match t {
+            Texture::Spots {
+                u,
+                v,
+                radius,
+                seed,
+                a,
+                b,
+            } => {
+                let (nu, nv) = (cells(*u), cells(*v));
+                if (nu * nv) as usize > MAX_TABLE {
+                    return Compiled::Plain(t.clone());
+                }
+                let mut centres = Vec::with_capacity((nu * nv) as usize);
+                for j in 0..nv {
+                    for i in 0..nu {
+                        centres.push([hash01(*seed, i, j, 0), hash01(*seed, i, j, 1)]);
+                    }
+                }
+                Compiled::Spots {
+                    nu,
+                    nv,
+                    r2: (radius.get() as f32).powi(2),
+                    centres,
+                    a: c3(a),
+                    b: c3(b),
+                }
+            }
+            Texture::Noise {
+                u,
+                v,
+                octaves,
+                seed,
+                a,
+                b,
+            } => {
+                let (nu, nv) = (cells(*u), cells(*v));
+                let octaves = (*octaves).clamp(1, 8);
+                let total: usize = (0..octaves)
+                    .map(|o| ((nu << o) as usize).saturating_mul((nv << o) as usize))
+                    .fold(0usize, usize::saturating_add);
+                if total > MAX_TABLE {
+                    return Compiled::Plain(t.clone());
+                }
+                let lattice = (0..octaves)
+                    .map(|o| {
+                        let (mu, mv) = (nu << o, nv << o);
+                        let mut l = Vec::with_capacity((mu * mv) as usize);
+                        for j in 0..mv {
+                            for i in 0..mu {
+                                l.push(hash01(*seed, i, j, 2 + o as u64));
+                            }
+                        }
+                        l
+                    })
+                    .collect();
+                Compiled::Noise {
+                    nu,
+                    nv,
+                    lattice,
+                    a: c3(a),
+                    b: c3(b),
+                }
+            }
+            Texture::Product(a, b) => {
+                Compiled::Product(Box::new(Compiled::new(a)), Box::new(Compiled::new(b)))
+            }
+            _ => Compiled::Plain(t.clone()),
+        }
+    }
+
+    /// [`Texture::color`], the same operations with the hashes looked up.
+    #[inline]
+    fn color(&self, uv: Vec2) -> Vec3A {
+        match self {
+            Compiled::Plain(t) => t.color(uv),
+            Compiled::Spots {
+                nu,
+                nv,
+                r2,
+                centres,
+                a,
+                b,
+            } => spots_color(*nu, *nv, *r2, centres, *a, *b, uv),
+            Compiled::Noise {
+                nu,
+                nv,
+                lattice,
+                a,
+                b,
+            } => noise_color(*nu, *nv, lattice, *a, *b, uv),
+            Compiled::Product(a, b) => a.color(uv) * b.color(uv),
+        }
+    }
+
+    /// [`Compiled::color`] at every point of `uv` (the match once per batch, not per point).
+    fn colors(&self, uv: &[Vec2], out: &mut [Vec3A]) {
+        match self {
+            Compiled::Plain(t) => {
+                for (o, &p) in out.iter_mut().zip(uv) {
+                    *o = t.color(p);
+                }
+            }
+            Compiled::Spots {
+                nu,
+                nv,
+                r2,
+                centres,
+                a,
+                b,
+            } => {
+                for (o, &p) in out.iter_mut().zip(uv) {
+                    *o = spots_color(*nu, *nv, *r2, centres, *a, *b, p);
+                }
+            }
+            Compiled::Noise {
+                nu,
+                nv,
+                lattice,
+                a,
+                b,
+            } => {
+                for (o, &p) in out.iter_mut().zip(uv) {
+                    *o = noise_color(*nu, *nv, lattice, *a, *b, p);
+                }
+            }
+            Compiled::Product(a, b) => {
+                a.colors(uv, out);
+                let mut second = vec![Vec3A::ZERO; uv.len()];
+                b.colors(uv, &mut second);
+                for (o, s) in out.iter_mut().zip(second) {
+                    *o *= s;
+                }
+            }
+        }
+    }
+}
+
+/// [`Texture::Spots`]' colour with the jitter read from `centres`.
+#[inline]
+fn spots_color(
+    nu: i64,
+    nv: i64,
+    r2: f32,
+    centres: &[[f32; 2]],
+    a: Vec3A,
+    b: Vec3A,
+    uv: Vec2,
+) -> Vec3A {
+    let (u, v) = (wrap(uv.x), wrap(uv.y));
+    let (x, y) = (u * nu as f32, v * nv as f32);
+    let (ci, cj) = (x.floor() as i64, y.floor() as i64);
+    for dj in -1..=1 {
+        for di in -1..=1 {
+            let (i, j) = (ci + di, cj + dj);
+            let (wi, wj) = (i.rem_euclid(nu), j.rem_euclid(nv));
+            let c = centres[(wj * nu + wi) as usize];
+            let cx = i as f32 + c[0];
+            let cy = j as f32 + c[1];
+            if (x - cx).powi(2) + (y - cy).powi(2) < r2 {
+                return b;
+            }
+        }
+    }
+    a
+}
+
+/// [`Texture::Noise`]' colour with the lattice values read from `lattice`.
+#[inline]
+fn noise_color(nu: i64, nv: i64, lattice: &[Vec<f32>], a: Vec3A, b: Vec3A, uv: Vec2) -> Vec3A {
+    let (u, v) = (wrap(uv.x), wrap(uv.y));
+    let (mut amp, mut total, mut sum) = (1.0f32, 0.0f32, 0.0f32);
+    for (o, l) in lattice.iter().enumerate() {
+        let (mu, mv) = (nu << o, nv << o);
+        let (x, y) = (u * mu as f32, v * mv as f32);
+        let (i, j) = (x.floor() as i64, y.floor() as i64);
+        let s = |t: f32| t * t * (3.0 - 2.0 * t);
+        let (fx, fy) = (s(x - i as f32), s(y - j as f32));
+        let at = |i: i64, j: i64| l[(j.rem_euclid(mv) * mu + i.rem_euclid(mu)) as usize];
+        let top = at(i, j) * (1.0 - fx) + at(i + 1, j) * fx;
+        let bot = at(i, j + 1) * (1.0 - fx) + at(i + 1, j + 1) * fx;
+        sum += amp * (top * (1.0 - fy) + bot * fy);
+        total += amp;
+        amp *= 0.5;
+    }
+    let t = sum / total;
+    a * (1.0 - t) + b * t
 }
 
 /// The four default shell textures, in the roles of the chapter's Fig 10.12.

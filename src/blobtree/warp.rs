@@ -79,14 +79,34 @@ impl Warp {
                 Vec3A::new(p.x * (1.0 + ax * t), p.y, p.z * (1.0 + az * t))
             }
             Warp::Bend { kappa, d, sign } => {
-                let y = sign * p.y;
-                let inv = 1.0 / kappa;
-                let w = inv - y;
-                let phi = bend_angle(p.x, w, kappa * d).clamp(0.0, kappa * d);
-                let (s, c) = phi.sin_cos();
-                let rho = p.x * s + w * c;
-                let e = p.x * c - w * s;
-                Vec3A::new(phi * inv + e, sign * (inv - rho), p.z)
+                BendConsts::new(kappa, d, sign).inverse(p)
+            }
+        }
+    }
+
+    /// [`Warp::inverse`] of `pre(p)` for every point of `src`, into `dst`: the same values bit
+    /// for bit, with the warp's kind decided and its constants (a bend's half-angle sine and
+    /// cosine) computed once per batch instead of once per point.
+    pub(crate) fn inverse_many(&self, pre: &glam::Affine3A, src: &[Vec3A], dst: &mut [Vec3A]) {
+        match *self {
+            Warp::Twist { k } => {
+                for (q, &p) in dst.iter_mut().zip(src) {
+                    let p = pre.transform_point3a(p);
+                    *q = rot_y(p, -k * p.y);
+                }
+            }
+            Warp::Taper { ax, az } => {
+                for (q, &p) in dst.iter_mut().zip(src) {
+                    let p = pre.transform_point3a(p);
+                    let t = p.y.max(0.0);
+                    *q = Vec3A::new(p.x * (1.0 + ax * t), p.y, p.z * (1.0 + az * t));
+                }
+            }
+            Warp::Bend { kappa, d, sign } => {
+                let b = BendConsts::new(kappa, d, sign);
+                for (q, &p) in dst.iter_mut().zip(src) {
+                    *q = b.inverse(pre.transform_point3a(p));
+                }
             }
         }
     }
@@ -125,32 +145,68 @@ impl Warp {
                 (q, j)
             }
             Warp::Bend { kappa, d, sign } => {
-                let y = sign * p.y;
-                let inv = 1.0 / kappa;
-                let w = inv - y;
-                let raw = bend_angle(p.x, w, kappa * d);
-                let phi = raw.clamp(0.0, kappa * d);
-                let (s, c) = phi.sin_cos();
-                let rho = p.x * s + w * c;
-                let e = p.x * c - w * s;
-                let q = Vec3A::new(phi * inv + e, sign * (inv - rho), p.z);
-                // Partial derivatives in mirrored coordinates (X, Y' = sign·Y).
-                let (xx, xy, yx, yy) = if raw > 0.0 && raw < kappa * d {
-                    let r2 = p.x * p.x + w * w;
-                    let r = r2.sqrt();
-                    (w / (kappa * r2), p.x / (kappa * r2), -p.x / r, w / r)
-                } else {
-                    (c, s, -s, c)
-                };
-                let j = Mat3A::from_cols(
-                    Vec3A::new(xx, sign * yx, 0.0),
-                    Vec3A::new(sign * xy, yy, 0.0),
-                    Vec3A::new(0.0, 0.0, 1.0),
-                );
-                (q, j)
+                BendConsts::new(kappa, d, sign).inverse_with_jacobian(p)
             }
         }
     }
+
+    /// [`Warp::inverse_with_jacobian`] of `pre(p)` for every point of `src`, into `dst`, and
+    /// the chained Jacobians J·L·J_src into `jdst` (L the linear part of `pre`, `jsrc` the
+    /// source points' Jacobians), as the evaluator chains them: the same values bit for bit,
+    /// with a bend's constants computed once per batch.
+    pub(crate) fn inverse_with_jacobian_many(
+        &self,
+        pre: &glam::Affine3A,
+        src: &[Vec3A],
+        jsrc: &[Mat3A],
+        dst: &mut [Vec3A],
+        jdst: &mut [Mat3A],
+    ) {
+        let lin = pre.matrix3;
+        match *self {
+            Warp::Bend { kappa, d, sign } => {
+                let b = BendConsts::new(kappa, d, sign);
+                for i in 0..dst.len() {
+                    let (q, j) = b.inverse_with_jacobian(pre.transform_point3a(src[i]));
+                    dst[i] = q;
+                    jdst[i] = j * lin * jsrc[i];
+                }
+            }
+            _ => {
+                for i in 0..dst.len() {
+                    let (q, j) = self.inverse_with_jacobian(pre.transform_point3a(src[i]));
+                    dst[i] = q;
+                    jdst[i] = j * lin * jsrc[i];
+                }
+            }
+        }
+    }
+}
+
+impl BendConsts {
+    #[inline(always)]
+    fn inverse_with_jacobian(&self, p: Vec3A) -> (Vec3A, Mat3A) {
+        let (kappa, sign) = (self.kappa, self.sign);
+        let d_total = self.total;
+        let (q, raw, w, s, c) = self.inverse_raw(p);
+        // Partial derivatives in mirrored coordinates (X, Y' = sign·Y).
+        let (xx, xy, yx, yy) = if raw > 0.0 && raw < d_total {
+            let r2 = p.x * p.x + w * w;
+            let r = r2.sqrt();
+            (w / (kappa * r2), p.x / (kappa * r2), -p.x / r, w / r)
+        } else {
+            (c, s, -s, c)
+        };
+        let j = Mat3A::from_cols(
+            Vec3A::new(xx, sign * yx, 0.0),
+            Vec3A::new(sign * xy, yy, 0.0),
+            Vec3A::new(0.0, 0.0, 1.0),
+        );
+        (q, j)
+    }
+}
+
+impl Warp {
 
     /// An enclosure of D⁻¹(b) (finite for every warp today; `None` is kept for warps without
     /// one, for which the caller uses the child's whole support).
@@ -308,6 +364,69 @@ impl Warp {
                 }
             }
         }
+    }
+}
+
+/// A bend's constants for its inverse map.
+#[derive(Clone, Copy)]
+struct BendConsts {
+    kappa: f32,
+    sign: f32,
+    inv: f32,
+    total: f32,
+    /// Half the total angle, and its sine and cosine (see [`bend_angle`]).
+    h: f32,
+    hs: f32,
+    hc: f32,
+}
+
+impl BendConsts {
+    #[inline(always)]
+    fn new(kappa: f32, d: f32, sign: f32) -> BendConsts {
+        let total = kappa * d;
+        let h = 0.5 * total;
+        let (hs, hc) = h.sin_cos();
+        BendConsts {
+            kappa,
+            sign,
+            inv: 1.0 / kappa,
+            total,
+            h,
+            hs,
+            hc,
+        }
+    }
+
+    /// [`bend_angle`] with the half-angle's sine and cosine known.
+    #[inline(always)]
+    fn angle(&self, x: f32, w: f32) -> f32 {
+        let (h, s, c) = (self.h, self.hs, self.hc);
+        h + (x * c - w * s).atan2(w * c + x * s)
+    }
+
+    /// The inverse bend and the unclamped angle.
+    #[inline(always)]
+    fn inverse_raw(&self, p: Vec3A) -> (Vec3A, f32, f32, f32, f32) {
+        let y = self.sign * p.y;
+        let inv = self.inv;
+        let w = inv - y;
+        let raw = self.angle(p.x, w);
+        let phi = raw.clamp(0.0, self.total);
+        let (s, c) = phi.sin_cos();
+        let rho = p.x * s + w * c;
+        let e = p.x * c - w * s;
+        (
+            Vec3A::new(phi * inv + e, self.sign * (inv - rho), p.z),
+            raw,
+            w,
+            s,
+            c,
+        )
+    }
+
+    #[inline(always)]
+    fn inverse(&self, p: Vec3A) -> Vec3A {
+        self.inverse_raw(p).0
     }
 }
 
