@@ -78,6 +78,15 @@ pub struct Evaluator {
     inner: Option<Box<Evaluator>>,
     /// Colours of the gradient-texture nodes met in this run: (node id, colour per point).
     gcache: Vec<(u32, Vec<Vec3A>)>,
+    /// Every instruction's field at every point (instruction-major), from the field pass
+    /// that precedes a textured attribute run.
+    tape: Vec<f32>,
+    /// Per instruction and point: whether the instruction's colour can reach the result
+    /// (instruction-major; empty: everywhere). See [`Evaluator::colour_liveness`].
+    live: Vec<bool>,
+    /// Per gradient-texture node of the program: the points where some primitive it
+    /// colours is live.
+    glive: Vec<(u32, Vec<bool>)>,
     /// Primitive evaluations performed (points × primitives), for the sampler's counters.
     pub primitive_evaluations: u64,
     /// Of those, the ones with a non-zero field: the point lay in the primitive's support.
@@ -191,11 +200,147 @@ impl Evaluator {
         record: &mut Vec<f32>,
     ) {
         record.clear();
-        self.run_inner(model, program, &[p], Want::FIELD, Some(record));
+        self.run_inner(model, program, &[p], Want::FIELD, Some(record), false);
     }
 
     fn run(&mut self, model: &Model, program: &Program, points: &[Vec3A], want: Want) {
-        self.run_inner(model, program, points, want, None);
+        self.live.clear();
+        self.glive.clear();
+        let textured = want.attributes
+            && program.instrs.iter().any(|i| match i.op {
+                Op::Prim { prim, .. } => model.prims[prim as usize].texture.is_some(),
+                _ => false,
+            });
+        if textured {
+            // A field pass first (not counted: the counters describe the run asked for).
+            let counts = (self.primitive_evaluations, self.supporting_primitives);
+            self.tape.clear();
+            self.run_inner(model, program, points, Want::FIELD, None, true);
+            (self.primitive_evaluations, self.supporting_primitives) = counts;
+            self.colour_liveness(model, program, points.len());
+        }
+        self.run_inner(model, program, points, want, None, false);
+    }
+
+    /// From the field tape of a run over `n` points: which instructions' colours can reach
+    /// the root's colour at each point (a superset: every child whose weight in a blend is
+    /// positive, the first child of a blend, the winner of a union or intersection, the base
+    /// of a difference, the members of a controlled blend's winning group with a positive
+    /// field and its first member). A colour that cannot reach the result enters it only
+    /// multiplied by a zero weight or not at all, so computing texture colours only where
+    /// they are live changes no output; textures (a gradient trace and a parameterisation
+    /// per point) are the costliest part of the attribute work.
+    fn colour_liveness(&mut self, model: &Model, program: &Program, n: usize) {
+        let len = program.instrs.len();
+        // Each instruction's children, as instruction indices (post-order).
+        let mut kids_of: Vec<usize> = Vec::with_capacity(len);
+        let mut kid_start: Vec<usize> = Vec::with_capacity(len + 1);
+        let mut stack: Vec<usize> = Vec::new();
+        for (idx, ins) in program.instrs.iter().enumerate() {
+            let a = ins.arity as usize;
+            kid_start.push(kids_of.len());
+            kids_of.extend_from_slice(&stack[stack.len() - a..]);
+            stack.truncate(stack.len() - a);
+            stack.push(idx);
+        }
+        kid_start.push(kids_of.len());
+        let live = &mut self.live;
+        live.clear();
+        live.resize(len * n, false);
+        if len == 0 {
+            return;
+        }
+        live[(len - 1) * n..].fill(true);
+        let tape = &self.tape;
+        let f = |idx: usize, i: usize| tape[idx * n + i];
+        // Parents come after their children: walk backwards.
+        for idx in (0..len).rev() {
+            let kids = &kids_of[kid_start[idx]..kid_start[idx + 1]];
+            if kids.is_empty() {
+                continue;
+            }
+            let ins = &program.instrs[idx];
+            for i in 0..n {
+                if !live[idx * n + i] {
+                    continue;
+                }
+                let mut mark = |k: usize| live[kids[k] * n + i] = true;
+                match ins.op {
+                    Op::Sum | Op::Ricci { .. } => {
+                        mark(0);
+                        for (k, &c) in kids.iter().enumerate().skip(1) {
+                            if f(c, i) > 0.0 {
+                                mark(k);
+                            }
+                        }
+                    }
+                    Op::Union | Op::Intersection => {
+                        let mut best = f(kids[0], i);
+                        let mut win = 0usize;
+                        for (k, &c) in kids.iter().enumerate().skip(1) {
+                            let fj = f(c, i);
+                            let better = if matches!(ins.op, Op::Union) {
+                                fj > best
+                            } else {
+                                fj < best
+                            };
+                            if better {
+                                best = fj;
+                                win = k;
+                            }
+                        }
+                        mark(win);
+                    }
+                    Op::Difference => mark(0),
+                    Op::Control { start, count } => {
+                        let mut best = f32::NEG_INFINITY;
+                        let mut best_g: &[u32] = &[];
+                        for members in program.group_records(start, count) {
+                            let mut sum = 0.0f32;
+                            for (k, &m) in members.iter().enumerate() {
+                                let v = f(kids[m as usize], i);
+                                sum = if k == 0 { v } else { sum + v };
+                            }
+                            if sum > best {
+                                best = sum;
+                                best_g = members;
+                            }
+                        }
+                        if best_g.is_empty() {
+                            for k in 0..kids.len() {
+                                mark(k);
+                            }
+                        } else {
+                            mark(best_g[0] as usize);
+                            for &m in best_g {
+                                if f(kids[m as usize], i) > 0.0 {
+                                    mark(m as usize);
+                                }
+                            }
+                        }
+                    }
+                    Op::Prim { .. } | Op::Const { .. } => {}
+                }
+            }
+        }
+        // The points where each gradient-texture node is needed.
+        for (idx, ins) in program.instrs.iter().enumerate() {
+            if let Op::Prim { prim, .. } = ins.op {
+                if let Some(TexRef::Gradient(g)) = model.prims[prim as usize].texture {
+                    let k = match self.glive.iter().position(|(id, _)| *id == g) {
+                        Some(k) => k,
+                        None => {
+                            self.glive.push((g, vec![false; n]));
+                            self.glive.len() - 1
+                        }
+                    };
+                    let mask = &mut self.glive[k].1;
+                    for (m, &l) in mask.iter_mut().zip(&live[idx * n..idx * n + n]) {
+                        *m |= l;
+                    }
+                }
+            }
+        }
     }
 
     fn run_inner(
@@ -205,6 +350,7 @@ impl Evaluator {
         points: &[Vec3A],
         want: Want,
         mut record: Option<&mut Vec<f32>>,
+        tape: bool,
     ) {
         let n = points.len();
         self.reserve(program, n, want);
@@ -245,7 +391,7 @@ impl Evaluator {
             }
         }
         let mut top = 0usize;
-        for ins in &program.instrs {
+        for (idx, ins) in program.instrs.iter().enumerate() {
             let a = ins.arity as usize;
             match ins.op {
                 Op::Prim { prim, slot } => {
@@ -290,7 +436,11 @@ impl Evaluator {
                             Some(TexRef::Field(t)) => {
                                 let m = &model.mapped[t as usize];
                                 let (c, pts) = (&mut self.c[o..o + n], &self.pts[s..s + n]);
+                                let live = self.live.get(idx * n..idx * n + n);
                                 for i in 0..n {
+                                    if live.is_some_and(|l| !l[i]) {
+                                        continue;
+                                    }
                                     let lp = pr.to_local.transform_point3a(pts[i]);
                                     c[i] = m.color(shape_uv(&pr.shape, lp));
                                 }
@@ -301,11 +451,18 @@ impl Evaluator {
                                     None => {
                                         let world = self.pts[..n].to_vec();
                                         let inner = self.inner.get_or_insert_with(Default::default);
+                                        let live = self
+                                            .glive
+                                            .iter()
+                                            .find(|(id, _)| *id == g)
+                                            .map(|(_, l)| l.as_slice());
                                         let cols = gradient_colors(
                                             inner,
                                             model,
                                             &model.gradient[g as usize],
                                             &world,
+                                            live,
+                                            pr.color,
                                         );
                                         self.gcache.push((g, cols));
                                         self.gcache.len() - 1
@@ -490,6 +647,10 @@ impl Evaluator {
             if let Some(r) = record.as_deref_mut() {
                 r.push(self.f[(top - 1) * n]);
             }
+            if tape {
+                self.tape
+                    .extend_from_slice(&self.f[(top - 1) * n..top * n]);
+            }
         }
         debug_assert_eq!(top, 1);
     }
@@ -572,11 +733,16 @@ impl Evaluator {
 /// The colours of gradient-interpolated texture node `gt` at world points `world`: each point,
 /// taken to the node's frame, follows the gradient of the node's subtree there to the support
 /// level, then is parameterised by the support (see [`super::texture`]).
+///
+/// Only the points where `live` (if given) is true are traced and coloured; the others get
+/// `fill`. The trace's program is pruned to the box of all the points either way.
 fn gradient_colors(
     inner: &mut Evaluator,
     model: &Model,
     gt: &GradientTexture,
     world: &[Vec3A],
+    live: Option<&[bool]>,
+    fill: Vec3A,
 ) -> Vec<Vec3A> {
     let n = world.len();
     let mut q: Vec<Vec3A> = world
@@ -601,7 +767,7 @@ fn gradient_colors(
         let mut out = Batch::default();
         // Only the points still moving are evaluated (a point's values do not depend on the
         // other points of its batch, so this changes no result).
-        let mut active: Vec<usize> = (0..n).collect();
+        let mut active: Vec<usize> = (0..n).filter(|&i| live.is_none_or(|l| l[i])).collect();
         let mut prev_f = vec![f32::NEG_INFINITY; n];
         let mut prev_q = q.clone();
         let mut qa: Vec<Vec3A> = Vec::with_capacity(n);
@@ -637,7 +803,16 @@ fn gradient_colors(
         }
     }
     let m = &model.mapped[gt.mapped as usize];
-    q.iter().map(|&p| m.color(gt.support.uv(p))).collect()
+    q.iter()
+        .enumerate()
+        .map(|(i, &p)| {
+            if live.is_none_or(|l| l[i]) {
+                m.color(gt.support.uv(p))
+            } else {
+                fill
+            }
+        })
+        .collect()
 }
 
 fn grow<T: Copy>(v: &mut Vec<T>, n: usize, fill: T) {

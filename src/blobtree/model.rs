@@ -471,13 +471,13 @@ impl Builder {
                         r0,
                         from,
                         to,
-                    } => SupportShape::Spiral {
-                        beta: beta.get(),
-                        ln_rho: rho.get().ln(),
-                        r0: r0.get(),
-                        from: from.get(),
-                        to: to.get(),
-                    },
+                    } => SupportShape::spiral(
+                        beta.get(),
+                        rho.get().ln(),
+                        r0.get(),
+                        from.get(),
+                        to.get(),
+                    ),
                 };
                 let sub = Model::compile(child)?;
                 // A quarter of the smallest radius of influence, in the node's frame.

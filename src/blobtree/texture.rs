@@ -598,39 +598,60 @@ impl Support {
 pub(crate) enum SupportShape {
     Shape(Shape),
     Spiral {
-        beta: f64,
         ln_rho: f64,
         r0: f64,
         from: f64,
         to: f64,
+        /// cot β.
+        cot: f64,
+        /// ρ = exp(ln ρ).
+        rho: f64,
     },
 }
 
 impl SupportShape {
+    /// The compiled helico-spiral (β in degrees).
+    pub(crate) fn spiral(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64) -> SupportShape {
+        SupportShape::Spiral {
+            ln_rho,
+            r0,
+            from,
+            to,
+            cot: 1.0 / beta.to_radians().tan(),
+            rho: ln_rho.exp(),
+        }
+    }
+
     pub(crate) fn uv(&self, p: Vec3A) -> Vec2 {
         match self {
             SupportShape::Shape(s) => shape_uv(s, p),
             SupportShape::Spiral {
-                beta,
                 ln_rho,
                 r0,
                 from,
                 to,
-            } => spiral_uv(*beta, *ln_rho, *r0, *from, *to, p),
+                cot,
+                rho,
+            } => spiral_uv(*ln_rho, *r0, *from, *to, *cot, *rho, p),
         }
     }
 }
 
-fn spiral_uv(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64, p: Vec3A) -> Vec2 {
+/// The texture coordinates of `p` on the helico-spiral (see [`Support::HelicoSpiral`]): the
+/// nearest curve point by candidates and a bracketed Newton search. The sines, cosines and
+/// exponentials of the search are the polynomial forms of [`super::fastmath`] (within 1e-15
+/// of libm's, a few units in the last place), not libm calls: about a dozen of each per
+/// point, which were the largest part of a textured murex build.
+fn spiral_uv(ln_rho: f64, r0: f64, from: f64, to: f64, cot: f64, rho: f64, p: Vec3A) -> Vec2 {
+    use super::fastmath::{exp64, sin_cos64};
     use std::f64::consts::PI;
     let q = glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
-    let cot = 1.0 / beta.to_radians().tan();
     // θ in degrees: C(θ) = r(θ)·A(θ), r = R₀·exp(b·θ), A = (cos κθ, cot β, −sin κθ), with
     // b = ln ρ/360 and κ = π/180; B = dA/(κ dθ) = (−sin κθ, 0, −cos κθ).
     let (b, kappa) = (ln_rho / 360.0, PI / 180.0);
     let frame = |th: f64| {
-        let (s, c) = (th * kappa).sin_cos();
-        (r0 * (b * th).exp(), s, c)
+        let (s, c) = sin_cos64(th * kappa);
+        (r0 * exp64(b * th), s, c)
     };
     let d2_at =
         |r: f64, s: f64, c: f64| (q - glam::DVec3::new(r * c, r * cot, -r * s)).length_squared();
@@ -641,7 +662,6 @@ fn spiral_uv(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64, p: Vec3A) -> V
     let k1 = ((to - phi) / 360.0).floor() as i64;
     let mut best = (f64::INFINITY, from);
     let (r_phi, s_phi, c_phi) = frame(phi + 360.0 * k0 as f64);
-    let rho = ln_rho.exp();
     let mut r_k = r_phi;
     for k in k0..=k1.max(k0) {
         let th = phi + 360.0 * k as f64;
@@ -730,8 +750,8 @@ fn spiral_uv(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64, p: Vec3A) -> V
         let (r, s, c) = frame(th);
         glam::DVec3::new(r * c, r * cot, -r * s)
     };
-    let t = th.to_radians();
-    let radial = glam::DVec3::new(t.cos(), 0.0, -t.sin());
+    let (ts, tc) = sin_cos64(th.to_radians());
+    let radial = glam::DVec3::new(tc, 0.0, -ts);
     let a = w.y.atan2(w.dot(radial)) / std::f64::consts::TAU;
     Vec2::new((th / 360.0) as f32, wrap(a as f32))
 }
