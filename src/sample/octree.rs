@@ -360,53 +360,71 @@ fn leaf(
                 }
             }
         };
+    // The voxels to evaluate, in batches of one program each: a straddling 4³ sub-cell is
+    // evaluated on the leaf's program pruned again with the sub-cell's own bounds (computed
+    // to classify it), which holds fewer primitives and gives the same field values there
+    // (pruning never changes a value in its box, and the sub-cell's box holds its voxels).
+    let mut batches: Vec<(LeafMask, Option<Program>)> = Vec::new();
     if lat.sub_leaf != super::SubLeaf::Whole {
         for c4 in children(origin, 8) {
             match classify(model, &prog, &lat.cell_box(c4, 4), 4, &mut out.counters) {
                 Class::Outside => set_block(&mut phi, &mut todo, c4, 4, Some(f32::INFINITY)),
                 Class::Inside => set_block(&mut phi, &mut todo, c4, 4, Some(f32::NEG_INFINITY)),
-                Class::Straddle(_) if lat.sub_leaf == super::SubLeaf::Cells4 => {
-                    set_block(&mut phi, &mut todo, c4, 4, None)
-                }
-                Class::Straddle(_) => {
-                    for c2 in children(c4, 4) {
-                        match classify(model, &prog, &lat.cell_box(c2, 2), 2, &mut out.counters) {
-                            Class::Outside => {
-                                set_block(&mut phi, &mut todo, c2, 2, Some(f32::INFINITY))
+                Class::Straddle(bounds) => {
+                    let mut mask = LeafMask::default();
+                    if lat.sub_leaf == super::SubLeaf::Cells4 {
+                        set_block(&mut phi, &mut mask, c4, 4, None);
+                    } else {
+                        for c2 in children(c4, 4) {
+                            match classify(model, &prog, &lat.cell_box(c2, 2), 2, &mut out.counters)
+                            {
+                                Class::Outside => {
+                                    set_block(&mut phi, &mut mask, c2, 2, Some(f32::INFINITY))
+                                }
+                                Class::Inside => {
+                                    set_block(&mut phi, &mut mask, c2, 2, Some(f32::NEG_INFINITY))
+                                }
+                                Class::Straddle(_) => set_block(&mut phi, &mut mask, c2, 2, None),
                             }
-                            Class::Inside => {
-                                set_block(&mut phi, &mut todo, c2, 2, Some(f32::NEG_INFINITY))
-                            }
-                            Class::Straddle(_) => set_block(&mut phi, &mut todo, c2, 2, None),
                         }
                     }
+                    for o in mask.iter_ones() {
+                        todo.set_on(o);
+                    }
+                    batches.push((mask, Some(prog.prune_with(model, &bounds))));
                 }
             }
         }
     } else {
         set_block(&mut phi, &mut todo, origin, 8, None);
+        batches.push((todo, None));
     }
-    let offsets: Vec<usize> = todo.iter_ones().collect();
-    let points: Vec<Vec3A> = offsets
-        .iter()
-        .map(|&o| lat.position(origin + crate::grid::coord::leaf_offset_to_local(o)))
-        .collect();
-    ev.eval_batch(
-        model,
-        &prog,
-        &points,
-        Want {
-            gradient: false,
-            attributes: false,
-        },
-        batch,
-    );
+    for (mask, sub) in &batches {
+        let offsets: Vec<usize> = mask.iter_ones().collect();
+        if offsets.is_empty() {
+            continue;
+        }
+        let points: Vec<Vec3A> = offsets
+            .iter()
+            .map(|&o| lat.position(origin + crate::grid::coord::leaf_offset_to_local(o)))
+            .collect();
+        ev.eval_batch(
+            model,
+            sub.as_ref().unwrap_or(&prog),
+            &points,
+            Want {
+                gradient: false,
+                attributes: false,
+            },
+            batch,
+        );
+        out.counters.field_evaluations += points.len() as u64;
+        for (k, &o) in offsets.iter().enumerate() {
+            phi[o] = ISO - batch.field[k];
+        }
+    }
     out.counters.leaves_evaluated += 1;
-    out.counters.field_evaluations += points.len() as u64;
     out.counters.leaf_program_primitives += prog.primitive_count() as u64;
-    for (k, &o) in offsets.iter().enumerate() {
-        phi[o] = ISO - batch.field[k];
-    }
     out.leaves.push(SampledLeaf {
         phi: Box::new(Leaf::from_parts(origin, phi, todo)),
         color: Box::new(Leaf::from_parts(origin, [[0.0; 3]; LEAF_SIZE], todo)),
