@@ -14,7 +14,7 @@
 //! or at the end of the gradient trace of its texture node (gradient-interpolated), see
 //! [`super::texture`]; texture work is done only when attributes are asked for.
 
-use glam::{Mat3A, Vec3A};
+use glam::{Mat3A, Vec2, Vec3A};
 
 use super::interval::Aabb;
 use super::model::{GradientTexture, Model};
@@ -437,12 +437,18 @@ impl Evaluator {
                                 let m = &model.mapped[t as usize];
                                 let (c, pts) = (&mut self.c[o..o + n], &self.pts[s..s + n]);
                                 let live = self.live.get(idx * n..idx * n + n);
-                                for i in 0..n {
-                                    if live.is_some_and(|l| !l[i]) {
-                                        continue;
-                                    }
-                                    let lp = pr.to_local.transform_point3a(pts[i]);
-                                    c[i] = m.color(shape_uv(&pr.shape, lp));
+                                let at: Vec<usize> =
+                                    (0..n).filter(|&i| live.is_none_or(|l| l[i])).collect();
+                                let mut uv: Vec<Vec2> = at
+                                    .iter()
+                                    .map(|&i| {
+                                        shape_uv(&pr.shape, pr.to_local.transform_point3a(pts[i]))
+                                    })
+                                    .collect();
+                                let mut cols = vec![Vec3A::ZERO; at.len()];
+                                m.colors(&mut uv, &mut cols);
+                                for (&i, &col) in at.iter().zip(&cols) {
+                                    c[i] = col;
                                 }
                             }
                             Some(TexRef::Gradient(g)) => {
@@ -648,8 +654,7 @@ impl Evaluator {
                 r.push(self.f[(top - 1) * n]);
             }
             if tape {
-                self.tape
-                    .extend_from_slice(&self.f[(top - 1) * n..top * n]);
+                self.tape.extend_from_slice(&self.f[(top - 1) * n..top * n]);
             }
         }
         debug_assert_eq!(top, 1);
@@ -803,16 +808,16 @@ fn gradient_colors(
         }
     }
     let m = &model.mapped[gt.mapped as usize];
-    q.iter()
-        .enumerate()
-        .map(|(i, &p)| {
-            if live.is_none_or(|l| l[i]) {
-                m.color(gt.support.uv(p))
-            } else {
-                fill
-            }
-        })
-        .collect()
+    // The parameterisation per live point, then the colours in one batch.
+    let at: Vec<usize> = (0..n).filter(|&i| live.is_none_or(|l| l[i])).collect();
+    let mut uv: Vec<Vec2> = at.iter().map(|&i| gt.support.uv(q[i])).collect();
+    let mut cols = vec![Vec3A::ZERO; at.len()];
+    m.colors(&mut uv, &mut cols);
+    let mut out = vec![fill; n];
+    for (&i, &c) in at.iter().zip(&cols) {
+        out[i] = c;
+    }
+    out
 }
 
 fn grow<T: Copy>(v: &mut Vec<T>, n: usize, fill: T) {
@@ -941,7 +946,11 @@ fn field_soa(pr: &super::model::Prim, soa: &[f32], f: &mut [f32]) -> bool {
                     (px, py, pz)
                 };
                 let sd3 = sa * r + sb * t - r1;
-                let d3 = (rd.0 * sa + nx * sb, rd.1 * sa + ny * sb, rd.2 * sa + nz * sb);
+                let d3 = (
+                    rd.0 * sa + nx * sb,
+                    rd.1 * sa + ny * sb,
+                    rd.2 * sa + nz * sb,
+                );
                 let start = degenerate || k < 0.0;
                 let end = k > sah;
                 let sd = if start {
@@ -1030,7 +1039,11 @@ fn field_soa(pr: &super::model::Prim, soa: &[f32], f: &mut [f32]) -> bool {
                 let l = ((qx * qx + qy * qy) + qz * qz).sqrt();
                 let f = rho / l;
                 let rim = (vx - qx * f, vy - qy * f, vz - qz * f);
-                if l <= rho { (nx * hgt, ny * hgt, nz * hgt) } else { rim }
+                if l <= rho {
+                    (nx * hgt, ny * hgt, nz * hgt)
+                } else {
+                    rim
+                }
             })
         }
     }

@@ -18,8 +18,8 @@
 mod bounds;
 pub use bounds::Bound;
 mod eval;
-mod fastmath;
 pub(crate) mod falloff;
+mod fastmath;
 mod interval;
 mod model;
 mod node;

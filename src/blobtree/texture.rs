@@ -632,7 +632,7 @@ impl SupportShape {
                 to,
                 cot,
                 rho,
-            } => spiral_uv(*ln_rho, *r0, *from, *to, *cot, *rho, p),
+            } => spiral_uv::<false>(*ln_rho, *r0, *from, *to, *cot, *rho, p),
         }
     }
 }
@@ -641,10 +641,32 @@ impl SupportShape {
 /// nearest curve point by candidates and a bracketed Newton search. The sines, cosines and
 /// exponentials of the search are the polynomial forms of [`super::fastmath`] (within 1e-15
 /// of libm's, a few units in the last place), not libm calls: about a dozen of each per
-/// point, which were the largest part of a textured murex build.
-fn spiral_uv(ln_rho: f64, r0: f64, from: f64, to: f64, cot: f64, rho: f64, p: Vec3A) -> Vec2 {
-    use super::fastmath::{exp64, sin_cos64};
+/// point, which were the largest part of a textured murex build. `LIBM` selects libm's
+/// functions instead (the reference the tests compare with).
+fn spiral_uv<const LIBM: bool>(
+    ln_rho: f64,
+    r0: f64,
+    from: f64,
+    to: f64,
+    cot: f64,
+    rho: f64,
+    p: Vec3A,
+) -> Vec2 {
     use std::f64::consts::PI;
+    let sin_cos64 = |x: f64| {
+        if LIBM {
+            x.sin_cos()
+        } else {
+            super::fastmath::sin_cos64(x)
+        }
+    };
+    let exp64 = |x: f64| {
+        if LIBM {
+            x.exp()
+        } else {
+            super::fastmath::exp64(x)
+        }
+    };
     let q = glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
     // θ in degrees: C(θ) = r(θ)·A(θ), r = R₀·exp(b·θ), A = (cos κθ, cot β, −sin κθ), with
     // b = ln ρ/360 and κ = π/180; B = dA/(κ dθ) = (−sin κθ, 0, −cos κθ).
@@ -894,8 +916,9 @@ impl Mapped {
         }
     }
 
-    /// The colour at texture coordinates `uv` (before `repeat` and `offset`).
-    #[inline]
+    /// The colour at texture coordinates `uv` (before `repeat` and `offset`); the same as
+    /// [`Mapped::colors`] of one point.
+    #[cfg(test)]
     pub(crate) fn color(&self, uv: Vec2) -> Vec3A {
         self.compiled.color(uv * self.repeat + self.offset)
     }
@@ -1016,7 +1039,7 @@ impl Compiled {
     }
 
     /// [`Texture::color`], the same operations with the hashes looked up.
-    #[inline]
+    #[cfg(test)]
     fn color(&self, uv: Vec2) -> Vec3A {
         match self {
             Compiled::Plain(t) => t.color(uv),
@@ -1199,5 +1222,144 @@ pub fn shell_textures() -> ShellTextures {
             a: col(BUMP_CREAM),
             b: col(TAN),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::murex::{MurexParams, section_support};
+
+    /// The tabulated spots and noise give `Texture::color`'s colours bit for bit, point by
+    /// point and in batches, over the default shell textures and lattices of other sizes.
+    #[test]
+    fn tabulated_textures_match_the_hashed_ones() {
+        let col = |c: [f64; 3]| Color::try_from(c).unwrap();
+        let pos = |v: f64| Positive::try_from(v).unwrap();
+        let t = shell_textures();
+        let mut textures = vec![t.body, t.varix_spines, t.canal_spines, t.bumps];
+        for (u, v, o) in [(1.0, 1.0, 1), (3.0, 7.0, 8), (13.0, 2.0, 4)] {
+            textures.push(Texture::Noise {
+                u: pos(u),
+                v: pos(v),
+                octaves: o,
+                seed: 77,
+                a: col([0.1, 0.2, 0.3]),
+                b: col([0.9, 0.5, 0.0]),
+            });
+            textures.push(Texture::Spots {
+                u: pos(u),
+                v: pos(v),
+                radius: pos(0.4),
+                seed: 5,
+                a: col([0.1, 0.2, 0.3]),
+                b: col([0.9, 0.5, 0.0]),
+            });
+        }
+        let mut s = 12345u64;
+        let mut r = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            ((s >> 40) as f32 / (1u64 << 24) as f32) * 6.0 - 3.0
+        };
+        let uv: Vec<Vec2> = (0..20_000).map(|_| Vec2::new(r(), r())).collect();
+        for t in &textures {
+            let m = Mapped::new(t, Uv([2.0, 0.5]), Uv([0.25, -0.125]));
+            let mut batch = uv.clone();
+            let mut out = vec![Vec3A::ZERO; uv.len()];
+            m.colors(&mut batch, &mut out);
+            for (k, &p) in uv.iter().enumerate() {
+                let want = t.color(p * m.repeat + m.offset);
+                let bits = |c: Vec3A| c.to_array().map(f32::to_bits);
+                assert_eq!(bits(m.color(p)), bits(want), "{t:?} at {p}");
+                assert_eq!(bits(out[k]), bits(want), "{t:?} batch at {p}");
+            }
+        }
+    }
+
+    /// The murex body texture on every whorl section's helico-spiral support, at points
+    /// spread around the shell: the parameterisation with the polynomial sin, cos and exp
+    /// against the one with libm's gives the same colours within 1/255 (and texture
+    /// coordinates within 1e-6).
+    #[test]
+    fn spiral_parameterisation_matches_libm() {
+        let p = MurexParams::default();
+        let body = Mapped::new(&shell_textures().body, Uv::ONE, Uv::ZERO);
+        let (mut worst_uv, mut worst_colour, mut points, mut same) = (0.0f32, 0.0f32, 0, 0);
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut r = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for w in 0..p.w_count {
+            for v in 1..=p.v_count {
+                let Support::HelicoSpiral {
+                    beta,
+                    rho,
+                    r0,
+                    from,
+                    to,
+                } = section_support(&p, w, v).unwrap()
+                else {
+                    unreachable!("the body's support is a helico-spiral")
+                };
+                let SupportShape::Spiral {
+                    ln_rho,
+                    r0,
+                    from,
+                    to,
+                    cot,
+                    rho,
+                } = SupportShape::spiral(
+                    beta.get(),
+                    rho.get().ln(),
+                    r0.get(),
+                    from.get(),
+                    to.get(),
+                )
+                else {
+                    unreachable!()
+                };
+                for _ in 0..4000 {
+                    // A curve point in (and a little beyond) the range, moved off the curve by
+                    // up to its radius.
+                    let th = from - 30.0 + (to - from + 60.0) * r();
+                    let rad = r0 * (ln_rho / 360.0 * th).exp();
+                    let t = th.to_radians();
+                    let c = glam::DVec3::new(rad * t.cos(), rad * cot, -rad * t.sin());
+                    let d = glam::DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5) * (2.0 * rad);
+                    let q = (c + d).as_vec3();
+                    let q = Vec3A::new(q.x, q.y, q.z);
+                    let a = spiral_uv::<false>(ln_rho, r0, from, to, cot, rho, q);
+                    let b = spiral_uv::<true>(ln_rho, r0, from, to, cot, rho, q);
+                    worst_uv = worst_uv.max((a - b).abs().max_element());
+                    let (ca, cb) = (body.color(a), body.color(b));
+                    worst_colour = worst_colour.max((ca - cb).abs().max_element());
+                    points += 1;
+                    same += (ca == cb) as usize;
+                }
+            }
+        }
+        eprintln!(
+            "spiral: {points} points, uv within {worst_uv:e}, colours within {:e} / 255, {same} identical",
+            worst_colour * 255.0
+        );
+        assert!(
+            worst_uv <= 1e-6,
+            "texture coordinates differ by {worst_uv:e}"
+        );
+        assert!(
+            worst_colour <= 1.0 / 255.0,
+            "colours differ by {} / 255",
+            worst_colour * 255.0
+        );
+        // Nearly every colour is the same bit for bit.
+        assert!(
+            same * 1000 >= points * 999,
+            "{same} of {points} colours identical"
+        );
     }
 }

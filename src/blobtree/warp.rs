@@ -78,9 +78,7 @@ impl Warp {
                 let t = p.y.max(0.0);
                 Vec3A::new(p.x * (1.0 + ax * t), p.y, p.z * (1.0 + az * t))
             }
-            Warp::Bend { kappa, d, sign } => {
-                BendConsts::new(kappa, d, sign).inverse(p)
-            }
+            Warp::Bend { kappa, d, sign } => BendConsts::new(kappa, d, sign).inverse(p),
         }
     }
 
@@ -207,7 +205,6 @@ impl BendConsts {
 }
 
 impl Warp {
-
     /// An enclosure of D⁻¹(b) (finite for every warp today; `None` is kept for warps without
     /// one, for which the caller uses the child's whole support).
     pub fn inverse_box(&self, b: &Aabb) -> Option<Aabb> {
