@@ -6,6 +6,11 @@
 //! * Interval evaluations per second: `Model::bounds` over boxes whose edge is 1/8, 1/64 and
 //!   1/512 of the model's support edge, centred on the helix (16 boxes per iteration).
 //!
+//! * The textured murex (its default, textures on) at leaf-sized batches on its surface: the
+//!   attribute batches the sampler runs (field, colour and part on the leaf's pruned
+//!   program: gradient traces, helico-spiral parameterisations, texture lookups) against the
+//!   same batch of the untextured murex (`textures: false`) and against the field alone.
+//!
 //! Run with `cargo bench --bench eval`; each benchmark is kept short (20 samples, 3 s).
 
 use std::hint::black_box;
@@ -109,12 +114,78 @@ fn intervals(c: &mut Criterion) {
     g.finish();
 }
 
+/// A point of the murex surface: the first sign change of f − 0.5 between neighbours of a
+/// 32³ lattice over the model's support box (x fastest), refined by 40 bisections.
+fn murex_surface_point(model: &Model) -> Vec3A {
+    let s = model.support();
+    let step = (s.max - s.min) / 32.0;
+    let at = |i: u32, j: u32, k: u32| s.min + step * Vec3A::new(i as f32, j as f32, k as f32);
+    for k in 0..=32 {
+        for j in 0..=32 {
+            for i in 0..32 {
+                let (a, b) = (at(i, j, k), at(i + 1, j, k));
+                let (fa, fb) = (model.field(a) - 0.5, model.field(b) - 0.5);
+                if (fa > 0.0) != (fb > 0.0) {
+                    let (mut lo, mut hi) = if fa > 0.0 { (a, b) } else { (b, a) };
+                    for _ in 0..40 {
+                        let m = (lo + hi) * 0.5;
+                        if model.field(m) > 0.5 {
+                            lo = m;
+                        } else {
+                            hi = m;
+                        }
+                    }
+                    return lo;
+                }
+            }
+        }
+    }
+    panic!("the murex has a surface")
+}
+
+fn textures(c: &mut Criterion) {
+    use whorl::models::murex::{MurexParams, murex};
+    let textured = Model::compile(&murex(&MurexParams::default(), 1).expect("murex")).unwrap();
+    let plain_params = MurexParams {
+        textures: false,
+        ..MurexParams::default()
+    };
+    let plain = Model::compile(&murex(&plain_params, 1).expect("murex")).unwrap();
+    let s = textured.support();
+    // A leaf at res 256: 8 voxels of 1/256 of the longest side, centred on the surface.
+    let edge = (s.max - s.min).max_element() / 256.0 * 8.0;
+    let leaf = Aabb::from_center(murex_surface_point(&textured), Vec3A::splat(edge / 2.0));
+    let pts = grid(&leaf);
+    let attributes = Want {
+        gradient: false,
+        attributes: true,
+    };
+    let mut g = c.benchmark_group("murex textures");
+    g.throughput(Throughput::Elements(BATCH as u64));
+    for (name, model, want) in [
+        ("textured, attributes", &textured, attributes),
+        ("untextured, attributes", &plain, attributes),
+        ("textured, field", &textured, Want::FIELD),
+    ] {
+        let program = model.program().prune(model, &leaf);
+        let mut ev = Evaluator::new();
+        let mut out = Batch::default();
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                ev.eval_batch(model, &program, black_box(&pts), want, &mut out);
+                black_box(&out.color);
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .sample_size(20)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3));
-    targets = points, intervals
+    targets = points, intervals, textures
 }
 criterion_main!(benches);

@@ -5,7 +5,8 @@
 //! bounded over the cell's voxel centres grown by the band: a cell the bounds put wholly
 //! outside stores nothing, one wholly inside becomes inside tiles at the coarsest tree level
 //! that holds it, and the rest is subdivided with a program pruned for it. At a leaf, only
-//! the voxels of the undecided 2³ sub-cells are evaluated, in one batch on the leaf's program.
+//! the voxels of the undecided sub-cells are evaluated, one batch per straddling 4³ sub-cell
+//! on the leaf's program pruned with that sub-cell's bounds.
 //!
 //! Output: [`Sampled`] grids of φ₀ = iso − f (active where evaluated; ±∞ at voxels and tiles
 //! the bounds decided), colour and part, all with one leaf layout, and [`Counters`].
@@ -31,7 +32,8 @@ use crate::grid::Grid;
 pub const DEFAULT_BAND: f64 = 3.0;
 
 /// Culling below the 8³ leaves: how many sub-cell levels are bounded before a straddling
-/// leaf's remaining voxels are evaluated in one batch.
+/// leaf's remaining voxels are evaluated (one batch per straddling 4³ sub-cell, on a program
+/// pruned for it).
 ///
 /// Bounding a sub-cell costs about as much as evaluating a few dozen points with the
 /// vectorised evaluator, so the 64 2³ sub-cells cost more than the voxels they save; the

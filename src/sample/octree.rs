@@ -1,5 +1,6 @@
 //! The octree descent: cells aligned with the 5-4-3 tree, bounded on their pruned programs,
-//! culled, filled or subdivided; leaves evaluated in one batch on the leaf's program.
+//! culled, filled or subdivided; a leaf's straddling 4³ sub-cells evaluated in one batch each,
+//! on the leaf's program pruned again for the sub-cell.
 
 use glam::{DVec3, IVec3, Vec3A};
 use rayon::prelude::*;
@@ -334,7 +335,7 @@ impl Fine<'_, '_> {
 }
 
 /// Evaluates one leaf: culls 4³ and 2³ sub-cells whose band-dilated box the bounds decide,
-/// then evaluates the remaining voxels in one batch.
+/// then evaluates the remaining voxels, one batch per straddling 4³ sub-cell.
 fn leaf(
     model: &Model,
     lat: &Lattice,
