@@ -7,9 +7,9 @@
 //! Forms and error bounds (against libm, measured by this module's test; docs/math.md §3.1):
 //! - [`sin_cos64`]: x − j·π/2 with π/2 in two parts (Cody–Waite; the first with 33
 //!   significant bits, so j·P1 is exact for |j| < 2²⁰), then fdlibm's degree-13 sine and
-//!   degree-14 cosine kernels on [−π/4, π/4]. Absolute error ≤ 1e-15 for |x| ≤ 200 (the
-//!   helico-spiral's angles are below 2π·100 turns ≈ 630 rad, where the reduction's error
-//!   j·1e-27 is still far below that). Not accurate beyond |x| ≈ 10⁶.
+//!   degree-14 cosine kernels on [−π/4, π/4]. Absolute error ≤ 1e-15 for |x| ≤ 700, which
+//!   holds the helico-spiral's angles (at most 100 turns, 628 rad). Not accurate beyond
+//!   |x| ≈ 10⁶.
 //! - [`exp64`]: n = round(x/ln 2), r = x − n·ln 2 in two parts, the Taylor polynomial of
 //!   degree 12 on [−ln 2/2, ln 2/2] (remainder < 2e-16), scaled by 2ⁿ through the exponent
 //!   bits. Relative error ≤ 1e-15 on [−700, 700]; inputs are clamped to [−708, 709] (no
@@ -95,16 +95,16 @@ mod tests {
             s ^= s >> 7;
             s ^= s << 17;
             let x = if i % 2 == 0 {
-                -200.0 + 400.0 * i as f64 / 2e6
+                -700.0 + 1400.0 * i as f64 / 2e6
             } else {
-                -200.0 + 400.0 * (s >> 11) as f64 / (1u64 << 53) as f64
+                -700.0 + 1400.0 * (s >> 11) as f64 / (1u64 << 53) as f64
             };
             let (a, b) = sin_cos64(x);
             let (e, f) = x.sin_cos();
             worst = worst.max((a - e).abs()).max((b - f).abs());
         }
-        eprintln!("sin_cos64 on ±200: largest absolute error {worst:e}");
-        assert!(worst <= 1e-15, "sin_cos64 on ±200: {worst:e}");
+        eprintln!("sin_cos64 on ±700: largest absolute error {worst:e}");
+        assert!(worst <= 1e-15, "sin_cos64 on ±700: {worst:e}");
         let mut worst = 0.0f64;
         for i in 0..2_000_000 {
             let x = -700.0 + 1400.0 * i as f64 / 2e6;
