@@ -74,6 +74,9 @@ pub struct Evaluator {
     wc: Vec<Vec3A>,
     /// The largest child field per point (⊕n attribute scratch).
     m: Vec<f32>,
+    /// The winning group per point of a controlled blend (`u32::MAX`: none) and its sum.
+    cwin: Vec<u32>,
+    cbest: Vec<f32>,
     /// The evaluator of gradient-texture traces (never asked for attributes).
     inner: Option<Box<Evaluator>>,
     /// Colours of the gradient-texture nodes met in this run: (node id, colour per point).
@@ -601,20 +604,39 @@ impl Evaluator {
                 }
                 Op::Control { start, count } => {
                     let b = top - a;
-                    for i in 0..n {
-                        let mut best = f32::NEG_INFINITY;
-                        let mut best_g: &[u32] = &[];
-                        for members in program.group_records(start, count) {
-                            let mut s = 0.0f32;
-                            for (k, &m) in members.iter().enumerate() {
-                                let v = self.f[(b + m as usize) * n + i];
-                                s = if k == 0 { v } else { s + v };
-                            }
-                            if s > best {
-                                best = s;
-                                best_g = members;
+                    // The winning group per point, group by group over the batch (the same
+                    // sums and comparisons in the same order as point by point).
+                    let groups: Vec<&[u32]> = program.group_records(start, count).collect();
+                    let (best_f, best_at) = (&mut self.cbest, &mut self.cwin);
+                    best_f.clear();
+                    best_f.resize(n, f32::NEG_INFINITY);
+                    best_at.clear();
+                    best_at.resize(n, u32::MAX);
+                    let mut sum = vec![0.0f32; n];
+                    for (g, members) in groups.iter().enumerate() {
+                        for (k, &m) in members.iter().enumerate() {
+                            let src = &self.f[(b + m as usize) * n..(b + m as usize + 1) * n];
+                            if k == 0 {
+                                sum.copy_from_slice(src);
+                            } else {
+                                for (s, &v) in sum.iter_mut().zip(src) {
+                                    *s += v;
+                                }
                             }
                         }
+                        for i in 0..n {
+                            if sum[i] > best_f[i] {
+                                best_f[i] = sum[i];
+                                best_at[i] = g as u32;
+                            }
+                        }
+                    }
+                    for i in 0..n {
+                        let best = self.cbest[i];
+                        let best_g: &[u32] = match self.cwin[i] {
+                            u32::MAX => &[],
+                            g => groups[g as usize],
+                        };
                         if want.gradient {
                             let mut g = Vec3A::ZERO;
                             for &m in best_g {

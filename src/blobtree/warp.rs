@@ -375,6 +375,9 @@ struct BendConsts {
     h: f32,
     hs: f32,
     hc: f32,
+    /// The sine and cosine of the total angle.
+    ts: f32,
+    tc: f32,
 }
 
 impl BendConsts {
@@ -383,7 +386,10 @@ impl BendConsts {
         let total = kappa * d;
         let h = 0.5 * total;
         let (hs, hc) = h.sin_cos();
+        let (ts, tc) = total.sin_cos();
         BendConsts {
+            ts,
+            tc,
             kappa,
             sign,
             inv: 1.0 / kappa,
@@ -409,7 +415,15 @@ impl BendConsts {
         let w = inv - y;
         let raw = self.angle(p.x, w);
         let phi = raw.clamp(0.0, self.total);
-        let (s, c) = phi.sin_cos();
+        // Outside the bent region φ is one of its ends: their sine and cosine are known (the
+        // same values libm gives for 0 and the total angle).
+        let (s, c) = if raw < 0.0 {
+            (0.0, 1.0)
+        } else if raw > self.total {
+            (self.ts, self.tc)
+        } else {
+            phi.sin_cos()
+        };
         let rho = p.x * s + w * c;
         let e = p.x * c - w * s;
         (
