@@ -333,22 +333,9 @@ impl Texture {
                 a,
                 b,
             } => {
-                let (nu, nv) = (cells(*nu), cells(*nv));
-                let (x, y) = (u * nu as f32, v * nv as f32);
-                let (ci, cj) = (x.floor() as i64, y.floor() as i64);
                 let r2 = (radius.get() as f32).powi(2);
-                for dj in -1..=1 {
-                    for di in -1..=1 {
-                        let (i, j) = (ci + di, cj + dj);
-                        let (wi, wj) = (i.rem_euclid(nu), j.rem_euclid(nv));
-                        let cx = i as f32 + hash01(*seed, wi, wj, 0);
-                        let cy = j as f32 + hash01(*seed, wi, wj, 1);
-                        if (x - cx).powi(2) + (y - cy).powi(2) < r2 {
-                            return c3(b);
-                        }
-                    }
-                }
-                c3(a)
+                let centre = |i, j| [hash01(*seed, i, j, 0), hash01(*seed, i, j, 1)];
+                spots_color(cells(*nu), cells(*nv), r2, centre, c3(a), c3(b), u, v)
             }
             Texture::Noise {
                 u: nu,
@@ -358,25 +345,9 @@ impl Texture {
                 a,
                 b,
             } => {
-                let (mut amp, mut total, mut sum) = (1.0f32, 0.0f32, 0.0f32);
+                let value = |o: u32, i, j| hash01(*seed, i, j, 2 + o as u64);
                 let (nu, nv) = (cells(*nu), cells(*nv));
-                for o in 0..(*octaves).clamp(1, 8) {
-                    let (mu, mv) = (nu << o, nv << o);
-                    let (x, y) = (u * mu as f32, v * mv as f32);
-                    let (i, j) = (x.floor() as i64, y.floor() as i64);
-                    let s = |t: f32| t * t * (3.0 - 2.0 * t);
-                    let (fx, fy) = (s(x - i as f32), s(y - j as f32));
-                    let at = |i: i64, j: i64| {
-                        hash01(*seed, i.rem_euclid(mu), j.rem_euclid(mv), 2 + o as u64)
-                    };
-                    let top = at(i, j) * (1.0 - fx) + at(i + 1, j) * fx;
-                    let bot = at(i, j + 1) * (1.0 - fx) + at(i + 1, j + 1) * fx;
-                    sum += amp * (top * (1.0 - fy) + bot * fy);
-                    total += amp;
-                    amp *= 0.5;
-                }
-                let t = sum / total;
-                c3(a) * (1.0 - t) + c3(b) * t
+                noise_color(nu, nv, (*octaves).clamp(1, 8), value, c3(a), c3(b), u, v)
             }
             Texture::Product(a, b) => a.color(uv) * b.color(uv),
             Texture::Image { data, .. } => match data {
@@ -1050,14 +1021,14 @@ impl Compiled {
                 centres,
                 a,
                 b,
-            } => spots_color(*nu, *nv, *r2, centres, *a, *b, uv),
+            } => table_spots(*nu, *nv, *r2, centres, *a, *b, uv),
             Compiled::Noise {
                 nu,
                 nv,
                 lattice,
                 a,
                 b,
-            } => noise_color(*nu, *nv, lattice, *a, *b, uv),
+            } => table_noise(*nu, *nv, lattice, *a, *b, uv),
             Compiled::Product(a, b) => a.color(uv) * b.color(uv),
         }
     }
@@ -1079,7 +1050,7 @@ impl Compiled {
                 b,
             } => {
                 for (o, &p) in out.iter_mut().zip(uv) {
-                    *o = spots_color(*nu, *nv, *r2, centres, *a, *b, p);
+                    *o = table_spots(*nu, *nv, *r2, centres, *a, *b, p);
                 }
             }
             Compiled::Noise {
@@ -1090,7 +1061,7 @@ impl Compiled {
                 b,
             } => {
                 for (o, &p) in out.iter_mut().zip(uv) {
-                    *o = noise_color(*nu, *nv, lattice, *a, *b, p);
+                    *o = table_noise(*nu, *nv, lattice, *a, *b, p);
                 }
             }
             Compiled::Product(a, b) => {
@@ -1105,25 +1076,26 @@ impl Compiled {
     }
 }
 
-/// [`Texture::Spots`]' colour with the jitter read from `centres`.
+/// [`Texture::Spots`]' colour at wrapped (u, v) on an `nu` × `nv` grid of cells, `centre`
+/// giving the jitter of cell (i, j).
+#[allow(clippy::too_many_arguments)]
 #[inline]
 fn spots_color(
     nu: i64,
     nv: i64,
     r2: f32,
-    centres: &[[f32; 2]],
+    centre: impl Fn(i64, i64) -> [f32; 2],
     a: Vec3A,
     b: Vec3A,
-    uv: Vec2,
+    u: f32,
+    v: f32,
 ) -> Vec3A {
-    let (u, v) = (wrap(uv.x), wrap(uv.y));
     let (x, y) = (u * nu as f32, v * nv as f32);
     let (ci, cj) = (x.floor() as i64, y.floor() as i64);
     for dj in -1..=1 {
         for di in -1..=1 {
             let (i, j) = (ci + di, cj + dj);
-            let (wi, wj) = (i.rem_euclid(nu), j.rem_euclid(nv));
-            let c = centres[(wj * nu + wi) as usize];
+            let c = centre(i.rem_euclid(nu), j.rem_euclid(nv));
             let cx = i as f32 + c[0];
             let cy = j as f32 + c[1];
             if (x - cx).powi(2) + (y - cy).powi(2) < r2 {
@@ -1134,18 +1106,28 @@ fn spots_color(
     a
 }
 
-/// [`Texture::Noise`]' colour with the lattice values read from `lattice`.
+/// [`Texture::Noise`]' colour at wrapped (u, v): `octaves` octaves of the `nu` × `nv`
+/// lattice, `value(o, i, j)` the value of octave o at lattice point (i, j).
+#[allow(clippy::too_many_arguments)]
 #[inline]
-fn noise_color(nu: i64, nv: i64, lattice: &[Vec<f32>], a: Vec3A, b: Vec3A, uv: Vec2) -> Vec3A {
-    let (u, v) = (wrap(uv.x), wrap(uv.y));
+fn noise_color(
+    nu: i64,
+    nv: i64,
+    octaves: u32,
+    value: impl Fn(u32, i64, i64) -> f32,
+    a: Vec3A,
+    b: Vec3A,
+    u: f32,
+    v: f32,
+) -> Vec3A {
     let (mut amp, mut total, mut sum) = (1.0f32, 0.0f32, 0.0f32);
-    for (o, l) in lattice.iter().enumerate() {
+    for o in 0..octaves {
         let (mu, mv) = (nu << o, nv << o);
         let (x, y) = (u * mu as f32, v * mv as f32);
         let (i, j) = (x.floor() as i64, y.floor() as i64);
         let s = |t: f32| t * t * (3.0 - 2.0 * t);
         let (fx, fy) = (s(x - i as f32), s(y - j as f32));
-        let at = |i: i64, j: i64| l[(j.rem_euclid(mv) * mu + i.rem_euclid(mu)) as usize];
+        let at = |i: i64, j: i64| value(o, i.rem_euclid(mu), j.rem_euclid(mv));
         let top = at(i, j) * (1.0 - fx) + at(i + 1, j) * fx;
         let bot = at(i, j + 1) * (1.0 - fx) + at(i + 1, j + 1) * fx;
         sum += amp * (top * (1.0 - fy) + bot * fy);
@@ -1154,6 +1136,36 @@ fn noise_color(nu: i64, nv: i64, lattice: &[Vec<f32>], a: Vec3A, b: Vec3A, uv: V
     }
     let t = sum / total;
     a * (1.0 - t) + b * t
+}
+
+/// The tabulated forms' lookups.
+#[inline]
+fn table_spots(
+    nu: i64,
+    nv: i64,
+    r2: f32,
+    centres: &[[f32; 2]],
+    a: Vec3A,
+    b: Vec3A,
+    uv: Vec2,
+) -> Vec3A {
+    let centre = |i: i64, j: i64| centres[(j * nu + i) as usize];
+    spots_color(nu, nv, r2, centre, a, b, wrap(uv.x), wrap(uv.y))
+}
+
+#[inline]
+fn table_noise(nu: i64, nv: i64, lattice: &[Vec<f32>], a: Vec3A, b: Vec3A, uv: Vec2) -> Vec3A {
+    let value = |o: u32, i: i64, j: i64| lattice[o as usize][(j * (nu << o) + i) as usize];
+    noise_color(
+        nu,
+        nv,
+        lattice.len() as u32,
+        value,
+        a,
+        b,
+        wrap(uv.x),
+        wrap(uv.y),
+    )
 }
 
 /// The four default shell textures, in the roles of the chapter's Fig 10.12.
