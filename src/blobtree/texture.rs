@@ -568,42 +568,40 @@ impl Support {
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) enum SupportShape {
     Shape(Shape),
-    Spiral {
-        ln_rho: f64,
-        r0: f64,
-        from: f64,
-        to: f64,
-        /// cot β.
-        cot: f64,
-        /// ρ = exp(ln ρ).
-        rho: f64,
-    },
+    Spiral(Spiral),
+}
+
+/// A compiled helico-spiral support (see [`Support::HelicoSpiral`]).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Spiral {
+    ln_rho: f64,
+    r0: f64,
+    /// θ range, degrees.
+    from: f64,
+    to: f64,
+    /// cot β.
+    cot: f64,
+    /// ρ = exp(ln ρ).
+    rho: f64,
 }
 
 impl SupportShape {
     /// The compiled helico-spiral (β in degrees).
     pub(crate) fn spiral(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64) -> SupportShape {
-        SupportShape::Spiral {
+        SupportShape::Spiral(Spiral {
             ln_rho,
             r0,
             from,
             to,
             cot: 1.0 / beta.to_radians().tan(),
             rho: ln_rho.exp(),
-        }
+        })
     }
 
     pub(crate) fn uv(&self, p: Vec3A) -> Vec2 {
         match self {
             SupportShape::Shape(s) => shape_uv(s, p),
-            SupportShape::Spiral {
-                ln_rho,
-                r0,
-                from,
-                to,
-                cot,
-                rho,
-            } => spiral_uv::<false>(*ln_rho, *r0, *from, *to, *cot, *rho, p),
+            SupportShape::Spiral(sp) => spiral_uv::<false>(sp, p),
         }
     }
 }
@@ -614,15 +612,15 @@ impl SupportShape {
 /// of libm's, a few units in the last place), not libm calls: about a dozen of each per
 /// point, which were the largest part of a textured murex build. `LIBM` selects libm's
 /// functions instead (the reference the tests compare with).
-fn spiral_uv<const LIBM: bool>(
-    ln_rho: f64,
-    r0: f64,
-    from: f64,
-    to: f64,
-    cot: f64,
-    rho: f64,
-    p: Vec3A,
-) -> Vec2 {
+fn spiral_uv<const LIBM: bool>(sp: &Spiral, p: Vec3A) -> Vec2 {
+    let Spiral {
+        ln_rho,
+        r0,
+        from,
+        to,
+        cot,
+        rho,
+    } = *sp;
     use std::f64::consts::PI;
     let sin_cos64 = |x: f64| {
         if LIBM {
@@ -1318,23 +1316,16 @@ mod tests {
                 else {
                     unreachable!("the body's support is a helico-spiral")
                 };
-                let SupportShape::Spiral {
-                    ln_rho,
-                    r0,
-                    from,
-                    to,
-                    cot,
-                    rho,
-                } = SupportShape::spiral(
+                let SupportShape::Spiral(sp) = SupportShape::spiral(
                     beta.get(),
                     rho.get().ln(),
                     r0.get(),
                     from.get(),
                     to.get(),
-                )
-                else {
+                ) else {
                     unreachable!()
                 };
+                let (ln_rho, r0, from, to, cot) = (sp.ln_rho, sp.r0, sp.from, sp.to, sp.cot);
                 for _ in 0..4000 {
                     // A curve point in (and a little beyond) the range, moved off the curve by
                     // up to its radius.
@@ -1345,8 +1336,8 @@ mod tests {
                     let d = glam::DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5) * (2.0 * rad);
                     let q = (c + d).as_vec3();
                     let q = Vec3A::new(q.x, q.y, q.z);
-                    let a = spiral_uv::<false>(ln_rho, r0, from, to, cot, rho, q);
-                    let b = spiral_uv::<true>(ln_rho, r0, from, to, cot, rho, q);
+                    let a = spiral_uv::<false>(&sp, q);
+                    let b = spiral_uv::<true>(&sp, q);
                     worst_uv = worst_uv.max((a - b).abs().max_element());
                     let (ca, cb) = (body.color(a), body.color(b));
                     worst_colour = worst_colour.max((ca - cb).abs().max_element());
