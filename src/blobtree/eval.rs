@@ -14,7 +14,7 @@
 //! or at the end of the gradient trace of its texture node (gradient-interpolated), see
 //! [`super::texture`]; texture work is done only when attributes are asked for.
 
-use glam::{Mat3A, Vec3A};
+use glam::{Mat3A, Vec2, Vec3A};
 
 use super::interval::Aabb;
 use super::model::{GradientTexture, Model};
@@ -74,10 +74,22 @@ pub struct Evaluator {
     wc: Vec<Vec3A>,
     /// The largest child field per point (⊕n attribute scratch).
     m: Vec<f32>,
+    /// The winning group per point of a controlled blend (`u32::MAX`: none) and its sum.
+    cwin: Vec<u32>,
+    cbest: Vec<f32>,
     /// The evaluator of gradient-texture traces (never asked for attributes).
     inner: Option<Box<Evaluator>>,
     /// Colours of the gradient-texture nodes met in this run: (node id, colour per point).
     gcache: Vec<(u32, Vec<Vec3A>)>,
+    /// Every instruction's field at every point (instruction-major), from the field pass
+    /// that precedes a textured attribute run.
+    tape: Vec<f32>,
+    /// Per instruction and point: whether the instruction's colour can reach the result
+    /// (instruction-major; empty: everywhere). See [`Evaluator::colour_liveness`].
+    live: Vec<bool>,
+    /// Per gradient-texture node of the program: the points where some primitive it
+    /// colours is live.
+    glive: Vec<(u32, Vec<bool>)>,
     /// Primitive evaluations performed (points × primitives), for the sampler's counters.
     pub primitive_evaluations: u64,
     /// Of those, the ones with a non-zero field: the point lay in the primitive's support.
@@ -191,11 +203,147 @@ impl Evaluator {
         record: &mut Vec<f32>,
     ) {
         record.clear();
-        self.run_inner(model, program, &[p], Want::FIELD, Some(record));
+        self.run_inner(model, program, &[p], Want::FIELD, Some(record), false);
     }
 
     fn run(&mut self, model: &Model, program: &Program, points: &[Vec3A], want: Want) {
-        self.run_inner(model, program, points, want, None);
+        self.live.clear();
+        self.glive.clear();
+        let textured = want.attributes
+            && program.instrs.iter().any(|i| match i.op {
+                Op::Prim { prim, .. } => model.prims[prim as usize].texture.is_some(),
+                _ => false,
+            });
+        if textured {
+            // A field pass first (not counted: the counters describe the run asked for).
+            let counts = (self.primitive_evaluations, self.supporting_primitives);
+            self.tape.clear();
+            self.run_inner(model, program, points, Want::FIELD, None, true);
+            (self.primitive_evaluations, self.supporting_primitives) = counts;
+            self.colour_liveness(model, program, points.len());
+        }
+        self.run_inner(model, program, points, want, None, false);
+    }
+
+    /// From the field tape of a run over `n` points: which instructions' colours can reach
+    /// the root's colour at each point (a superset: every child whose weight in a blend is
+    /// positive, the first child of a blend, the winner of a union or intersection, the base
+    /// of a difference, the members of a controlled blend's winning group with a positive
+    /// field and its first member). A colour that cannot reach the result enters it only
+    /// multiplied by a zero weight or not at all, so computing texture colours only where
+    /// they are live changes no output; textures (a gradient trace and a parameterisation
+    /// per point) are the costliest part of the attribute work.
+    fn colour_liveness(&mut self, model: &Model, program: &Program, n: usize) {
+        let len = program.instrs.len();
+        // Each instruction's children, as instruction indices (post-order).
+        let mut kids_of: Vec<usize> = Vec::with_capacity(len);
+        let mut kid_start: Vec<usize> = Vec::with_capacity(len + 1);
+        let mut stack: Vec<usize> = Vec::new();
+        for (idx, ins) in program.instrs.iter().enumerate() {
+            let a = ins.arity as usize;
+            kid_start.push(kids_of.len());
+            kids_of.extend_from_slice(&stack[stack.len() - a..]);
+            stack.truncate(stack.len() - a);
+            stack.push(idx);
+        }
+        kid_start.push(kids_of.len());
+        let live = &mut self.live;
+        live.clear();
+        live.resize(len * n, false);
+        if len == 0 {
+            return;
+        }
+        live[(len - 1) * n..].fill(true);
+        let tape = &self.tape;
+        let f = |idx: usize, i: usize| tape[idx * n + i];
+        // Parents come after their children: walk backwards.
+        for idx in (0..len).rev() {
+            let kids = &kids_of[kid_start[idx]..kid_start[idx + 1]];
+            if kids.is_empty() {
+                continue;
+            }
+            let ins = &program.instrs[idx];
+            for i in 0..n {
+                if !live[idx * n + i] {
+                    continue;
+                }
+                let mut mark = |k: usize| live[kids[k] * n + i] = true;
+                match ins.op {
+                    Op::Sum | Op::Ricci { .. } => {
+                        mark(0);
+                        for (k, &c) in kids.iter().enumerate().skip(1) {
+                            if f(c, i) > 0.0 {
+                                mark(k);
+                            }
+                        }
+                    }
+                    Op::Union | Op::Intersection => {
+                        let mut best = f(kids[0], i);
+                        let mut win = 0usize;
+                        for (k, &c) in kids.iter().enumerate().skip(1) {
+                            let fj = f(c, i);
+                            let better = if matches!(ins.op, Op::Union) {
+                                fj > best
+                            } else {
+                                fj < best
+                            };
+                            if better {
+                                best = fj;
+                                win = k;
+                            }
+                        }
+                        mark(win);
+                    }
+                    Op::Difference => mark(0),
+                    Op::Control { start, count } => {
+                        let mut best = f32::NEG_INFINITY;
+                        let mut best_g: &[u32] = &[];
+                        for members in program.group_records(start, count) {
+                            let mut sum = 0.0f32;
+                            for (k, &m) in members.iter().enumerate() {
+                                let v = f(kids[m as usize], i);
+                                sum = if k == 0 { v } else { sum + v };
+                            }
+                            if sum > best {
+                                best = sum;
+                                best_g = members;
+                            }
+                        }
+                        if best_g.is_empty() {
+                            for k in 0..kids.len() {
+                                mark(k);
+                            }
+                        } else {
+                            mark(best_g[0] as usize);
+                            for &m in best_g {
+                                if f(kids[m as usize], i) > 0.0 {
+                                    mark(m as usize);
+                                }
+                            }
+                        }
+                    }
+                    Op::Prim { .. } | Op::Const { .. } => {}
+                }
+            }
+        }
+        // The points where each gradient-texture node is needed.
+        for (idx, ins) in program.instrs.iter().enumerate() {
+            if let Op::Prim { prim, .. } = ins.op {
+                if let Some(TexRef::Gradient(g)) = model.prims[prim as usize].texture {
+                    let k = match self.glive.iter().position(|(id, _)| *id == g) {
+                        Some(k) => k,
+                        None => {
+                            self.glive.push((g, vec![false; n]));
+                            self.glive.len() - 1
+                        }
+                    };
+                    let mask = &mut self.glive[k].1;
+                    for (m, &l) in mask.iter_mut().zip(&live[idx * n..idx * n + n]) {
+                        *m |= l;
+                    }
+                }
+            }
+        }
     }
 
     fn run_inner(
@@ -205,6 +353,7 @@ impl Evaluator {
         points: &[Vec3A],
         want: Want,
         mut record: Option<&mut Vec<f32>>,
+        tape: bool,
     ) {
         let n = points.len();
         self.reserve(program, n, want);
@@ -221,20 +370,12 @@ impl Evaluator {
             let src = &src[sr.parent as usize * n..sr.parent as usize * n + n];
             let dst = &mut dst[..n];
             if want.gradient {
-                let lin = sp.pre.matrix3;
                 let (jsrc, jdst) = self.jac.split_at_mut(slot * n);
                 let jsrc = &jsrc[sr.parent as usize * n..sr.parent as usize * n + n];
-                for i in 0..n {
-                    let (q, j) = sp
-                        .warp
-                        .inverse_with_jacobian(sp.pre.transform_point3a(src[i]));
-                    dst[i] = q;
-                    jdst[i] = j * lin * jsrc[i];
-                }
+                sp.warp
+                    .inverse_with_jacobian_many(&sp.pre, src, jsrc, dst, &mut jdst[..n]);
             } else {
-                for i in 0..n {
-                    dst[i] = sp.warp.inverse(sp.pre.transform_point3a(src[i]));
-                }
+                sp.warp.inverse_many(&sp.pre, src, dst);
             }
         }
         if !want.gradient {
@@ -253,7 +394,7 @@ impl Evaluator {
             }
         }
         let mut top = 0usize;
-        for ins in &program.instrs {
+        for (idx, ins) in program.instrs.iter().enumerate() {
             let a = ins.arity as usize;
             match ins.op {
                 Op::Prim { prim, slot } => {
@@ -298,9 +439,19 @@ impl Evaluator {
                             Some(TexRef::Field(t)) => {
                                 let m = &model.mapped[t as usize];
                                 let (c, pts) = (&mut self.c[o..o + n], &self.pts[s..s + n]);
-                                for i in 0..n {
-                                    let lp = pr.to_local.transform_point3a(pts[i]);
-                                    c[i] = m.color(shape_uv(&pr.shape, lp));
+                                let live = self.live.get(idx * n..idx * n + n);
+                                let at: Vec<usize> =
+                                    (0..n).filter(|&i| live.is_none_or(|l| l[i])).collect();
+                                let mut uv: Vec<Vec2> = at
+                                    .iter()
+                                    .map(|&i| {
+                                        shape_uv(&pr.shape, pr.to_local.transform_point3a(pts[i]))
+                                    })
+                                    .collect();
+                                let mut cols = vec![Vec3A::ZERO; at.len()];
+                                m.colors(&mut uv, &mut cols);
+                                for (&i, &col) in at.iter().zip(&cols) {
+                                    c[i] = col;
                                 }
                             }
                             Some(TexRef::Gradient(g)) => {
@@ -309,11 +460,18 @@ impl Evaluator {
                                     None => {
                                         let world = self.pts[..n].to_vec();
                                         let inner = self.inner.get_or_insert_with(Default::default);
+                                        let live = self
+                                            .glive
+                                            .iter()
+                                            .find(|(id, _)| *id == g)
+                                            .map(|(_, l)| l.as_slice());
                                         let cols = gradient_colors(
                                             inner,
                                             model,
                                             &model.gradient[g as usize],
                                             &world,
+                                            live,
+                                            pr.color,
                                         );
                                         self.gcache.push((g, cols));
                                         self.gcache.len() - 1
@@ -446,20 +604,39 @@ impl Evaluator {
                 }
                 Op::Control { start, count } => {
                     let b = top - a;
-                    for i in 0..n {
-                        let mut best = f32::NEG_INFINITY;
-                        let mut best_g: &[u32] = &[];
-                        for members in program.group_records(start, count) {
-                            let mut s = 0.0f32;
-                            for (k, &m) in members.iter().enumerate() {
-                                let v = self.f[(b + m as usize) * n + i];
-                                s = if k == 0 { v } else { s + v };
-                            }
-                            if s > best {
-                                best = s;
-                                best_g = members;
+                    // The winning group per point, group by group over the batch (the same
+                    // sums and comparisons in the same order as point by point).
+                    let groups: Vec<&[u32]> = program.group_records(start, count).collect();
+                    let (best_f, best_at) = (&mut self.cbest, &mut self.cwin);
+                    best_f.clear();
+                    best_f.resize(n, f32::NEG_INFINITY);
+                    best_at.clear();
+                    best_at.resize(n, u32::MAX);
+                    let mut sum = vec![0.0f32; n];
+                    for (g, members) in groups.iter().enumerate() {
+                        for (k, &m) in members.iter().enumerate() {
+                            let src = &self.f[(b + m as usize) * n..(b + m as usize + 1) * n];
+                            if k == 0 {
+                                sum.copy_from_slice(src);
+                            } else {
+                                for (s, &v) in sum.iter_mut().zip(src) {
+                                    *s += v;
+                                }
                             }
                         }
+                        for i in 0..n {
+                            if sum[i] > best_f[i] {
+                                best_f[i] = sum[i];
+                                best_at[i] = g as u32;
+                            }
+                        }
+                    }
+                    for i in 0..n {
+                        let best = self.cbest[i];
+                        let best_g: &[u32] = match self.cwin[i] {
+                            u32::MAX => &[],
+                            g => groups[g as usize],
+                        };
                         if want.gradient {
                             let mut g = Vec3A::ZERO;
                             for &m in best_g {
@@ -497,6 +674,9 @@ impl Evaluator {
             }
             if let Some(r) = record.as_deref_mut() {
                 r.push(self.f[(top - 1) * n]);
+            }
+            if tape {
+                self.tape.extend_from_slice(&self.f[(top - 1) * n..top * n]);
             }
         }
         debug_assert_eq!(top, 1);
@@ -580,11 +760,16 @@ impl Evaluator {
 /// The colours of gradient-interpolated texture node `gt` at world points `world`: each point,
 /// taken to the node's frame, follows the gradient of the node's subtree there to the support
 /// level, then is parameterised by the support (see [`super::texture`]).
+///
+/// Only the points where `live` (if given) is true are traced and coloured; the others get
+/// `fill`. The trace's program is pruned to the box of all the points either way.
 fn gradient_colors(
     inner: &mut Evaluator,
     model: &Model,
     gt: &GradientTexture,
     world: &[Vec3A],
+    live: Option<&[bool]>,
+    fill: Vec3A,
 ) -> Vec<Vec3A> {
     let n = world.len();
     let mut q: Vec<Vec3A> = world
@@ -609,7 +794,7 @@ fn gradient_colors(
         let mut out = Batch::default();
         // Only the points still moving are evaluated (a point's values do not depend on the
         // other points of its batch, so this changes no result).
-        let mut active: Vec<usize> = (0..n).collect();
+        let mut active: Vec<usize> = (0..n).filter(|&i| live.is_none_or(|l| l[i])).collect();
         let mut prev_f = vec![f32::NEG_INFINITY; n];
         let mut prev_q = q.clone();
         let mut qa: Vec<Vec3A> = Vec::with_capacity(n);
@@ -645,7 +830,16 @@ fn gradient_colors(
         }
     }
     let m = &model.mapped[gt.mapped as usize];
-    q.iter().map(|&p| m.color(gt.support.uv(p))).collect()
+    // The parameterisation per live point, then the colours in one batch.
+    let at: Vec<usize> = (0..n).filter(|&i| live.is_none_or(|l| l[i])).collect();
+    let mut uv: Vec<Vec2> = at.iter().map(|&i| gt.support.uv(q[i])).collect();
+    let mut cols = vec![Vec3A::ZERO; at.len()];
+    m.colors(&mut uv, &mut cols);
+    let mut out = vec![fill; n];
+    for (&i, &c) in at.iter().zip(&cols) {
+        out[i] = c;
+    }
+    out
 }
 
 fn grow<T: Copy>(v: &mut Vec<T>, n: usize, fill: T) {
@@ -678,7 +872,7 @@ impl Model {
 #[inline(never)]
 fn field_soa(pr: &super::model::Prim, soa: &[f32], f: &mut [f32]) -> bool {
     use super::falloff::Falloff;
-    use super::skeleton::Shape;
+    use super::skeleton::{Shape, any_perpendicular};
     let n = f.len();
     let (xs, rest) = soa.split_at(n);
     let (ys, zs) = rest.split_at(n);
@@ -737,7 +931,153 @@ fn field_soa(pr: &super::model::Prim, soa: &[f32], f: &mut [f32]) -> bool {
                 (x - (ax + bx * t), y - (ay + by * t), z - (az + bz * t))
             })
         }
-        _ => return false,
+        Shape::RoundCone {
+            a,
+            axis,
+            h,
+            r1,
+            r2,
+            sb,
+            sa,
+            rmax,
+        } => {
+            let [ax, ay, az] = a.to_array();
+            let [nx, ny, nz] = axis.to_array();
+            let [px, py, pz] = any_perpendicular(axis).to_array();
+            let (sah, degenerate) = (sa * h, h == 0.0);
+            run!(|x: f32, y: f32, z: f32| {
+                // `Shape::offset`'s three cases, each computed, then selected.
+                let (wx, wy, wz) = (x - ax, y - ay, z - az);
+                let t = (wx * nx + wy * ny) + wz * nz;
+                let (rx, ry, rz) = (wx - nx * t, wy - ny * t, wz - nz * t);
+                let d = (rx * nx + ry * ny) + rz * nz;
+                let (rx, ry, rz) = (rx - nx * d, ry - ny * d, rz - nz * d);
+                let r = ((rx * rx + ry * ry) + rz * rz).sqrt();
+                let k = -sb * r + sa * t;
+                // Near the start sphere.
+                let l1 = ((wx * wx + wy * wy) + wz * wz).sqrt();
+                let (sd1, d1) = (l1 - r1, safe_dir3(wx, wy, wz, l1));
+                // Near the end sphere.
+                let (bx, by, bz) = (wx - nx * h, wy - ny * h, wz - nz * h);
+                let l2 = ((bx * bx + by * by) + bz * bz).sqrt();
+                let (sd2, d2) = (l2 - r2, safe_dir3(bx, by, bz, l2));
+                // On the lateral side.
+                let rd = if r > 0.0 {
+                    (rx / r, ry / r, rz / r)
+                } else {
+                    (px, py, pz)
+                };
+                let sd3 = sa * r + sb * t - r1;
+                let d3 = (
+                    rd.0 * sa + nx * sb,
+                    rd.1 * sa + ny * sb,
+                    rd.2 * sa + nz * sb,
+                );
+                let start = degenerate || k < 0.0;
+                let end = k > sah;
+                let sd = if start {
+                    sd1
+                } else if end {
+                    sd2
+                } else {
+                    sd3
+                };
+                let dir = if start {
+                    d1
+                } else if end {
+                    d2
+                } else {
+                    d3
+                };
+                let m = (sd + rmax).max(0.0);
+                (dir.0 * m, dir.1 * m, dir.2 * m)
+            })
+        }
+        Shape::Cone {
+            base,
+            axis,
+            h,
+            b,
+            slant,
+        } => {
+            let [cx, cy, cz] = base.to_array();
+            let [nx, ny, nz] = axis.to_array();
+            let (ex, ey) = (-b / slant, h / slant);
+            run!(|x: f32, y: f32, z: f32| {
+                let (wx, wy, wz) = (x - cx, y - cy, z - cz);
+                let t = (wx * nx + wy * ny) + wz * nz;
+                let (rx, ry, rz) = (wx - nx * t, wy - ny * t, wz - nz * t);
+                let r = ((rx * rx + ry * ry) + rz * rz).sqrt();
+                let inside = t >= 0.0 && t <= h && r * h <= b * (h - t);
+                // Closest point of the meridian triangle: base or slant edge.
+                let base_r = r.clamp(0.0, b);
+                let s = ((r - b) * ex + t * ey).clamp(0.0, slant);
+                let (sx, sy) = (b + ex * s, ey * s);
+                let d_base = (r - base_r) * (r - base_r) + (t - 0.0) * (t - 0.0);
+                let d_slant = (r - sx) * (r - sx) + (t - sy) * (t - sy);
+                let on_base = d_base <= d_slant;
+                let (qr, qy) = if on_base { (base_r, 0.0) } else { (sx, sy) };
+                let rd = if r > 0.0 {
+                    (rx / r, ry / r, rz / r)
+                } else {
+                    (0.0, 0.0, 0.0)
+                };
+                let (u, v) = (r - qr, t - qy);
+                let o = (rd.0 * u + nx * v, rd.1 * u + ny * v, rd.2 * u + nz * v);
+                if inside { (0.0, 0.0, 0.0) } else { o }
+            })
+        }
+        Shape::Circle { c, n, rho } => {
+            let [cx, cy, cz] = c.to_array();
+            let [nx, ny, nz] = n.to_array();
+            let [px, py, pz] = any_perpendicular(n).to_array();
+            run!(|x: f32, y: f32, z: f32| {
+                let (vx, vy, vz) = (x - cx, y - cy, z - cz);
+                let hgt = (vx * nx + vy * ny) + vz * nz;
+                let (qx, qy, qz) = (vx - nx * hgt, vy - ny * hgt, vz - nz * hgt);
+                let e = (qx * nx + qy * ny) + qz * nz;
+                let (qx, qy, qz) = (qx - nx * e, qy - ny * e, qz - nz * e);
+                let l = ((qx * qx + qy * qy) + qz * qz).sqrt();
+                let f = rho / l;
+                let ring = (vx - qx * f, vy - qy * f, vz - qz * f);
+                // On the axis: along it with the full distance √(ρ² + h²).
+                let d = (rho * rho + hgt * hgt).sqrt();
+                let along = d * hgt.signum();
+                let axial = if hgt != 0.0 {
+                    (nx * along, ny * along, nz * along)
+                } else {
+                    (px * d, py * d, pz * d)
+                };
+                if l > 1e-20 { ring } else { axial }
+            })
+        }
+        Shape::Disc { c, n, rho } => {
+            let [cx, cy, cz] = c.to_array();
+            let [nx, ny, nz] = n.to_array();
+            run!(|x: f32, y: f32, z: f32| {
+                let (vx, vy, vz) = (x - cx, y - cy, z - cz);
+                let hgt = (vx * nx + vy * ny) + vz * nz;
+                let (qx, qy, qz) = (vx - nx * hgt, vy - ny * hgt, vz - nz * hgt);
+                let l = ((qx * qx + qy * qy) + qz * qz).sqrt();
+                let f = rho / l;
+                let rim = (vx - qx * f, vy - qy * f, vz - qz * f);
+                if l <= rho {
+                    (nx * hgt, ny * hgt, nz * hgt)
+                } else {
+                    rim
+                }
+            })
+        }
     }
     true
+}
+
+/// `v / l` as three coordinates, +x where `l` is 0 (as `Shape::offset`'s `safe_dir`).
+#[inline(always)]
+fn safe_dir3(x: f32, y: f32, z: f32, l: f32) -> (f32, f32, f32) {
+    if l > 0.0 {
+        (x / l, y / l, z / l)
+    } else {
+        (1.0, 0.0, 0.0)
+    }
 }

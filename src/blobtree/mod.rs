@@ -19,6 +19,7 @@ mod bounds;
 pub use bounds::Bound;
 mod eval;
 pub(crate) mod falloff;
+mod fastmath;
 mod interval;
 mod model;
 mod node;

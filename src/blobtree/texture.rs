@@ -333,22 +333,9 @@ impl Texture {
                 a,
                 b,
             } => {
-                let (nu, nv) = (cells(*nu), cells(*nv));
-                let (x, y) = (u * nu as f32, v * nv as f32);
-                let (ci, cj) = (x.floor() as i64, y.floor() as i64);
                 let r2 = (radius.get() as f32).powi(2);
-                for dj in -1..=1 {
-                    for di in -1..=1 {
-                        let (i, j) = (ci + di, cj + dj);
-                        let (wi, wj) = (i.rem_euclid(nu), j.rem_euclid(nv));
-                        let cx = i as f32 + hash01(*seed, wi, wj, 0);
-                        let cy = j as f32 + hash01(*seed, wi, wj, 1);
-                        if (x - cx).powi(2) + (y - cy).powi(2) < r2 {
-                            return c3(b);
-                        }
-                    }
-                }
-                c3(a)
+                let centre = |i, j| [hash01(*seed, i, j, 0), hash01(*seed, i, j, 1)];
+                spots_color(cells(*nu), cells(*nv), r2, centre, c3(a), c3(b), u, v)
             }
             Texture::Noise {
                 u: nu,
@@ -358,25 +345,9 @@ impl Texture {
                 a,
                 b,
             } => {
-                let (mut amp, mut total, mut sum) = (1.0f32, 0.0f32, 0.0f32);
+                let value = |o: u32, i, j| hash01(*seed, i, j, 2 + o as u64);
                 let (nu, nv) = (cells(*nu), cells(*nv));
-                for o in 0..(*octaves).clamp(1, 8) {
-                    let (mu, mv) = (nu << o, nv << o);
-                    let (x, y) = (u * mu as f32, v * mv as f32);
-                    let (i, j) = (x.floor() as i64, y.floor() as i64);
-                    let s = |t: f32| t * t * (3.0 - 2.0 * t);
-                    let (fx, fy) = (s(x - i as f32), s(y - j as f32));
-                    let at = |i: i64, j: i64| {
-                        hash01(*seed, i.rem_euclid(mu), j.rem_euclid(mv), 2 + o as u64)
-                    };
-                    let top = at(i, j) * (1.0 - fx) + at(i + 1, j) * fx;
-                    let bot = at(i, j + 1) * (1.0 - fx) + at(i + 1, j + 1) * fx;
-                    sum += amp * (top * (1.0 - fy) + bot * fy);
-                    total += amp;
-                    amp *= 0.5;
-                }
-                let t = sum / total;
-                c3(a) * (1.0 - t) + c3(b) * t
+                noise_color(nu, nv, (*octaves).clamp(1, 8), value, c3(a), c3(b), u, v)
             }
             Texture::Product(a, b) => a.color(uv) * b.color(uv),
             Texture::Image { data, .. } => match data {
@@ -597,40 +568,81 @@ impl Support {
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) enum SupportShape {
     Shape(Shape),
-    Spiral {
-        beta: f64,
-        ln_rho: f64,
-        r0: f64,
-        from: f64,
-        to: f64,
-    },
+    Spiral(Spiral),
+}
+
+/// A compiled helico-spiral support (see [`Support::HelicoSpiral`]).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Spiral {
+    ln_rho: f64,
+    r0: f64,
+    /// θ range, degrees.
+    from: f64,
+    to: f64,
+    /// cot β.
+    cot: f64,
+    /// ρ = exp(ln ρ).
+    rho: f64,
 }
 
 impl SupportShape {
+    /// The compiled helico-spiral (β in degrees).
+    pub(crate) fn spiral(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64) -> SupportShape {
+        SupportShape::Spiral(Spiral {
+            ln_rho,
+            r0,
+            from,
+            to,
+            cot: 1.0 / beta.to_radians().tan(),
+            rho: ln_rho.exp(),
+        })
+    }
+
     pub(crate) fn uv(&self, p: Vec3A) -> Vec2 {
         match self {
             SupportShape::Shape(s) => shape_uv(s, p),
-            SupportShape::Spiral {
-                beta,
-                ln_rho,
-                r0,
-                from,
-                to,
-            } => spiral_uv(*beta, *ln_rho, *r0, *from, *to, p),
+            SupportShape::Spiral(sp) => spiral_uv::<false>(sp, p),
         }
     }
 }
 
-fn spiral_uv(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64, p: Vec3A) -> Vec2 {
+/// The texture coordinates of `p` on the helico-spiral (see [`Support::HelicoSpiral`]): the
+/// nearest curve point by candidates and a bracketed Newton search. The sines, cosines and
+/// exponentials of the search are the polynomial forms of [`super::fastmath`] (within 1e-15
+/// of libm's, a few units in the last place), not libm calls: about a dozen of each per
+/// point, which were the largest part of a textured murex build. `LIBM` selects libm's
+/// functions instead (the reference the tests compare with).
+fn spiral_uv<const LIBM: bool>(sp: &Spiral, p: Vec3A) -> Vec2 {
+    let Spiral {
+        ln_rho,
+        r0,
+        from,
+        to,
+        cot,
+        rho,
+    } = *sp;
     use std::f64::consts::PI;
+    let sin_cos64 = |x: f64| {
+        if LIBM {
+            x.sin_cos()
+        } else {
+            super::fastmath::sin_cos64(x)
+        }
+    };
+    let exp64 = |x: f64| {
+        if LIBM {
+            x.exp()
+        } else {
+            super::fastmath::exp64(x)
+        }
+    };
     let q = glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64);
-    let cot = 1.0 / beta.to_radians().tan();
     // θ in degrees: C(θ) = r(θ)·A(θ), r = R₀·exp(b·θ), A = (cos κθ, cot β, −sin κθ), with
     // b = ln ρ/360 and κ = π/180; B = dA/(κ dθ) = (−sin κθ, 0, −cos κθ).
     let (b, kappa) = (ln_rho / 360.0, PI / 180.0);
     let frame = |th: f64| {
-        let (s, c) = (th * kappa).sin_cos();
-        (r0 * (b * th).exp(), s, c)
+        let (s, c) = sin_cos64(th * kappa);
+        (r0 * exp64(b * th), s, c)
     };
     let d2_at =
         |r: f64, s: f64, c: f64| (q - glam::DVec3::new(r * c, r * cot, -r * s)).length_squared();
@@ -641,7 +653,6 @@ fn spiral_uv(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64, p: Vec3A) -> V
     let k1 = ((to - phi) / 360.0).floor() as i64;
     let mut best = (f64::INFINITY, from);
     let (r_phi, s_phi, c_phi) = frame(phi + 360.0 * k0 as f64);
-    let rho = ln_rho.exp();
     let mut r_k = r_phi;
     for k in k0..=k1.max(k0) {
         let th = phi + 360.0 * k as f64;
@@ -730,8 +741,8 @@ fn spiral_uv(beta: f64, ln_rho: f64, r0: f64, from: f64, to: f64, p: Vec3A) -> V
         let (r, s, c) = frame(th);
         glam::DVec3::new(r * c, r * cot, -r * s)
     };
-    let t = th.to_radians();
-    let radial = glam::DVec3::new(t.cos(), 0.0, -t.sin());
+    let (ts, tc) = sin_cos64(th.to_radians());
+    let radial = glam::DVec3::new(tc, 0.0, -ts);
     let a = w.y.atan2(w.dot(radial)) / std::f64::consts::TAU;
     Vec2::new((th / 360.0) as f32, wrap(a as f32))
 }
@@ -858,6 +869,8 @@ pub(crate) struct Mapped {
     pub offset: Vec2,
     /// [`Texture::mean`].
     pub mean: Vec3A,
+    /// The texture with its hashes tabulated (the same colours as `texture`).
+    compiled: Compiled,
 }
 
 impl Mapped {
@@ -868,13 +881,289 @@ impl Mapped {
             repeat: v(repeat),
             offset: v(offset),
             mean: texture.mean(),
+            compiled: Compiled::new(texture),
         }
     }
 
-    #[inline]
+    /// The colour at texture coordinates `uv` (before `repeat` and `offset`); the same as
+    /// [`Mapped::colors`] of one point.
+    #[cfg(test)]
     pub(crate) fn color(&self, uv: Vec2) -> Vec3A {
-        self.texture.color(uv * self.repeat + self.offset)
+        self.compiled.color(uv * self.repeat + self.offset)
     }
+
+    /// [`Mapped::color`] at every point of `uv`, into `out` (same length): one loop per
+    /// texture node over the batch, values identical to the point-by-point calls.
+    pub(crate) fn colors(&self, uv: &mut [Vec2], out: &mut [Vec3A]) {
+        for t in uv.iter_mut() {
+            *t = *t * self.repeat + self.offset;
+        }
+        self.compiled.colors(uv, out);
+    }
+}
+
+/// The most entries of a tabulated spot or noise lattice; larger lattices are hashed per
+/// lookup as [`Texture::color`] does.
+const MAX_TABLE: usize = 1 << 18;
+
+/// A texture prepared for evaluation: spot centres and noise lattice values, which
+/// [`Texture::color`] hashes at every lookup (4 splitmix rounds per value, 48 values per
+/// three-octave noise colour), are read from tables of the same `hash01` values, so every
+/// colour is the same bit for bit.
+#[derive(Clone, Debug, PartialEq)]
+enum Compiled {
+    /// Evaluated as [`Texture::color`].
+    Plain(Texture),
+    Spots {
+        nu: i64,
+        nv: i64,
+        r2: f32,
+        /// Jitter (x, y) of cell (i, j) at `j·nu + i`.
+        centres: Vec<[f32; 2]>,
+        a: Vec3A,
+        b: Vec3A,
+    },
+    Noise {
+        nu: i64,
+        nv: i64,
+        /// Per octave o, the lattice values of the (nu·2ᵒ) × (nv·2ᵒ) lattice, row-major in j.
+        lattice: Vec<Vec<f32>>,
+        a: Vec3A,
+        b: Vec3A,
+    },
+    Product(Box<Compiled>, Box<Compiled>),
+}
+
+impl Compiled {
+    fn new(t: &Texture) -> Compiled {
+        match t {
+            Texture::Spots {
+                u,
+                v,
+                radius,
+                seed,
+                a,
+                b,
+            } => {
+                let (nu, nv) = (cells(*u), cells(*v));
+                if (nu * nv) as usize > MAX_TABLE {
+                    return Compiled::Plain(t.clone());
+                }
+                let mut centres = Vec::with_capacity((nu * nv) as usize);
+                for j in 0..nv {
+                    for i in 0..nu {
+                        centres.push([hash01(*seed, i, j, 0), hash01(*seed, i, j, 1)]);
+                    }
+                }
+                Compiled::Spots {
+                    nu,
+                    nv,
+                    r2: (radius.get() as f32).powi(2),
+                    centres,
+                    a: c3(a),
+                    b: c3(b),
+                }
+            }
+            Texture::Noise {
+                u,
+                v,
+                octaves,
+                seed,
+                a,
+                b,
+            } => {
+                let (nu, nv) = (cells(*u), cells(*v));
+                let octaves = (*octaves).clamp(1, 8);
+                let total: usize = (0..octaves)
+                    .map(|o| ((nu << o) as usize).saturating_mul((nv << o) as usize))
+                    .fold(0usize, usize::saturating_add);
+                if total > MAX_TABLE {
+                    return Compiled::Plain(t.clone());
+                }
+                let lattice = (0..octaves)
+                    .map(|o| {
+                        let (mu, mv) = (nu << o, nv << o);
+                        let mut l = Vec::with_capacity((mu * mv) as usize);
+                        for j in 0..mv {
+                            for i in 0..mu {
+                                l.push(hash01(*seed, i, j, 2 + o as u64));
+                            }
+                        }
+                        l
+                    })
+                    .collect();
+                Compiled::Noise {
+                    nu,
+                    nv,
+                    lattice,
+                    a: c3(a),
+                    b: c3(b),
+                }
+            }
+            Texture::Product(a, b) => {
+                Compiled::Product(Box::new(Compiled::new(a)), Box::new(Compiled::new(b)))
+            }
+            _ => Compiled::Plain(t.clone()),
+        }
+    }
+
+    /// [`Texture::color`], the same operations with the hashes looked up.
+    #[cfg(test)]
+    fn color(&self, uv: Vec2) -> Vec3A {
+        match self {
+            Compiled::Plain(t) => t.color(uv),
+            Compiled::Spots {
+                nu,
+                nv,
+                r2,
+                centres,
+                a,
+                b,
+            } => table_spots(*nu, *nv, *r2, centres, *a, *b, uv),
+            Compiled::Noise {
+                nu,
+                nv,
+                lattice,
+                a,
+                b,
+            } => table_noise(*nu, *nv, lattice, *a, *b, uv),
+            Compiled::Product(a, b) => a.color(uv) * b.color(uv),
+        }
+    }
+
+    /// [`Compiled::color`] at every point of `uv` (the match once per batch, not per point).
+    fn colors(&self, uv: &[Vec2], out: &mut [Vec3A]) {
+        match self {
+            Compiled::Plain(t) => {
+                for (o, &p) in out.iter_mut().zip(uv) {
+                    *o = t.color(p);
+                }
+            }
+            Compiled::Spots {
+                nu,
+                nv,
+                r2,
+                centres,
+                a,
+                b,
+            } => {
+                for (o, &p) in out.iter_mut().zip(uv) {
+                    *o = table_spots(*nu, *nv, *r2, centres, *a, *b, p);
+                }
+            }
+            Compiled::Noise {
+                nu,
+                nv,
+                lattice,
+                a,
+                b,
+            } => {
+                for (o, &p) in out.iter_mut().zip(uv) {
+                    *o = table_noise(*nu, *nv, lattice, *a, *b, p);
+                }
+            }
+            Compiled::Product(a, b) => {
+                a.colors(uv, out);
+                let mut second = vec![Vec3A::ZERO; uv.len()];
+                b.colors(uv, &mut second);
+                for (o, s) in out.iter_mut().zip(second) {
+                    *o *= s;
+                }
+            }
+        }
+    }
+}
+
+/// [`Texture::Spots`]' colour at wrapped (u, v) on an `nu` × `nv` grid of cells, `centre`
+/// giving the jitter of cell (i, j).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn spots_color(
+    nu: i64,
+    nv: i64,
+    r2: f32,
+    centre: impl Fn(i64, i64) -> [f32; 2],
+    a: Vec3A,
+    b: Vec3A,
+    u: f32,
+    v: f32,
+) -> Vec3A {
+    let (x, y) = (u * nu as f32, v * nv as f32);
+    let (ci, cj) = (x.floor() as i64, y.floor() as i64);
+    for dj in -1..=1 {
+        for di in -1..=1 {
+            let (i, j) = (ci + di, cj + dj);
+            let c = centre(i.rem_euclid(nu), j.rem_euclid(nv));
+            let cx = i as f32 + c[0];
+            let cy = j as f32 + c[1];
+            if (x - cx).powi(2) + (y - cy).powi(2) < r2 {
+                return b;
+            }
+        }
+    }
+    a
+}
+
+/// [`Texture::Noise`]' colour at wrapped (u, v): `octaves` octaves of the `nu` × `nv`
+/// lattice, `value(o, i, j)` the value of octave o at lattice point (i, j).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn noise_color(
+    nu: i64,
+    nv: i64,
+    octaves: u32,
+    value: impl Fn(u32, i64, i64) -> f32,
+    a: Vec3A,
+    b: Vec3A,
+    u: f32,
+    v: f32,
+) -> Vec3A {
+    let (mut amp, mut total, mut sum) = (1.0f32, 0.0f32, 0.0f32);
+    for o in 0..octaves {
+        let (mu, mv) = (nu << o, nv << o);
+        let (x, y) = (u * mu as f32, v * mv as f32);
+        let (i, j) = (x.floor() as i64, y.floor() as i64);
+        let s = |t: f32| t * t * (3.0 - 2.0 * t);
+        let (fx, fy) = (s(x - i as f32), s(y - j as f32));
+        let at = |i: i64, j: i64| value(o, i.rem_euclid(mu), j.rem_euclid(mv));
+        let top = at(i, j) * (1.0 - fx) + at(i + 1, j) * fx;
+        let bot = at(i, j + 1) * (1.0 - fx) + at(i + 1, j + 1) * fx;
+        sum += amp * (top * (1.0 - fy) + bot * fy);
+        total += amp;
+        amp *= 0.5;
+    }
+    let t = sum / total;
+    a * (1.0 - t) + b * t
+}
+
+/// The tabulated forms' lookups.
+#[inline]
+fn table_spots(
+    nu: i64,
+    nv: i64,
+    r2: f32,
+    centres: &[[f32; 2]],
+    a: Vec3A,
+    b: Vec3A,
+    uv: Vec2,
+) -> Vec3A {
+    let centre = |i: i64, j: i64| centres[(j * nu + i) as usize];
+    spots_color(nu, nv, r2, centre, a, b, wrap(uv.x), wrap(uv.y))
+}
+
+#[inline]
+fn table_noise(nu: i64, nv: i64, lattice: &[Vec<f32>], a: Vec3A, b: Vec3A, uv: Vec2) -> Vec3A {
+    let value = |o: u32, i: i64, j: i64| lattice[o as usize][(j * (nu << o) + i) as usize];
+    noise_color(
+        nu,
+        nv,
+        lattice.len() as u32,
+        value,
+        a,
+        b,
+        wrap(uv.x),
+        wrap(uv.y),
+    )
 }
 
 /// The four default shell textures, in the roles of the chapter's Fig 10.12.
@@ -943,5 +1232,137 @@ pub fn shell_textures() -> ShellTextures {
             a: col(BUMP_CREAM),
             b: col(TAN),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::murex::{MurexParams, section_support};
+
+    /// The tabulated spots and noise give `Texture::color`'s colours bit for bit, point by
+    /// point and in batches, over the default shell textures and lattices of other sizes.
+    #[test]
+    fn tabulated_textures_match_the_hashed_ones() {
+        let col = |c: [f64; 3]| Color::try_from(c).unwrap();
+        let pos = |v: f64| Positive::try_from(v).unwrap();
+        let t = shell_textures();
+        let mut textures = vec![t.body, t.varix_spines, t.canal_spines, t.bumps];
+        for (u, v, o) in [(1.0, 1.0, 1), (3.0, 7.0, 8), (13.0, 2.0, 4)] {
+            textures.push(Texture::Noise {
+                u: pos(u),
+                v: pos(v),
+                octaves: o,
+                seed: 77,
+                a: col([0.1, 0.2, 0.3]),
+                b: col([0.9, 0.5, 0.0]),
+            });
+            textures.push(Texture::Spots {
+                u: pos(u),
+                v: pos(v),
+                radius: pos(0.4),
+                seed: 5,
+                a: col([0.1, 0.2, 0.3]),
+                b: col([0.9, 0.5, 0.0]),
+            });
+        }
+        let mut s = 12345u64;
+        let mut r = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            ((s >> 40) as f32 / (1u64 << 24) as f32) * 6.0 - 3.0
+        };
+        let uv: Vec<Vec2> = (0..20_000).map(|_| Vec2::new(r(), r())).collect();
+        for t in &textures {
+            let m = Mapped::new(t, Uv([2.0, 0.5]), Uv([0.25, -0.125]));
+            let mut batch = uv.clone();
+            let mut out = vec![Vec3A::ZERO; uv.len()];
+            m.colors(&mut batch, &mut out);
+            for (k, &p) in uv.iter().enumerate() {
+                let want = t.color(p * m.repeat + m.offset);
+                let bits = |c: Vec3A| c.to_array().map(f32::to_bits);
+                assert_eq!(bits(m.color(p)), bits(want), "{t:?} at {p}");
+                assert_eq!(bits(out[k]), bits(want), "{t:?} batch at {p}");
+            }
+        }
+    }
+
+    /// The murex body texture on every whorl section's helico-spiral support, at points
+    /// spread around the shell: the parameterisation with the polynomial sin, cos and exp
+    /// against the one with libm's gives the same colours within 1/255 (and texture
+    /// coordinates within 1e-6).
+    #[test]
+    fn spiral_parameterisation_matches_libm() {
+        let p = MurexParams::default();
+        let body = Mapped::new(&shell_textures().body, Uv::ONE, Uv::ZERO);
+        let (mut worst_uv, mut worst_colour, mut points, mut same) = (0.0f32, 0.0f32, 0, 0);
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut r = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for w in 0..p.w_count {
+            for v in 1..=p.v_count {
+                let Support::HelicoSpiral {
+                    beta,
+                    rho,
+                    r0,
+                    from,
+                    to,
+                } = section_support(&p, w, v).unwrap()
+                else {
+                    unreachable!("the body's support is a helico-spiral")
+                };
+                let SupportShape::Spiral(sp) = SupportShape::spiral(
+                    beta.get(),
+                    rho.get().ln(),
+                    r0.get(),
+                    from.get(),
+                    to.get(),
+                ) else {
+                    unreachable!()
+                };
+                let (ln_rho, r0, from, to, cot) = (sp.ln_rho, sp.r0, sp.from, sp.to, sp.cot);
+                for _ in 0..4000 {
+                    // A curve point in (and a little beyond) the range, moved off the curve by
+                    // up to its radius.
+                    let th = from - 30.0 + (to - from + 60.0) * r();
+                    let rad = r0 * (ln_rho / 360.0 * th).exp();
+                    let t = th.to_radians();
+                    let c = glam::DVec3::new(rad * t.cos(), rad * cot, -rad * t.sin());
+                    let d = glam::DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5) * (2.0 * rad);
+                    let q = (c + d).as_vec3();
+                    let q = Vec3A::new(q.x, q.y, q.z);
+                    let a = spiral_uv::<false>(&sp, q);
+                    let b = spiral_uv::<true>(&sp, q);
+                    worst_uv = worst_uv.max((a - b).abs().max_element());
+                    let (ca, cb) = (body.color(a), body.color(b));
+                    worst_colour = worst_colour.max((ca - cb).abs().max_element());
+                    points += 1;
+                    same += (ca == cb) as usize;
+                }
+            }
+        }
+        eprintln!(
+            "spiral: {points} points, uv within {worst_uv:e}, colours within {:e} / 255, {same} identical",
+            worst_colour * 255.0
+        );
+        assert!(
+            worst_uv <= 1e-6,
+            "texture coordinates differ by {worst_uv:e}"
+        );
+        assert!(
+            worst_colour <= 1.0 / 255.0,
+            "colours differ by {} / 255",
+            worst_colour * 255.0
+        );
+        // Nearly every colour is the same bit for bit.
+        assert!(
+            same * 1000 >= points * 999,
+            "{same} of {points} colours identical"
+        );
     }
 }
