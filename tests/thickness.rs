@@ -211,3 +211,28 @@ fn saturation_under_max_thickness() {
     assert_eq!(r.saturated.voxels, lim.stats.saturated_voxels);
     assert!(r.max.unwrap() < max + 0.5 * h);
 }
+
+#[test]
+fn blocked_thickness_equals_untiled() {
+    // The eccentric shell (walls of 0.15 to 0.45) at res 64, in blocks of 32 voxels (27
+    // blocks, the wall crossing most of them) without a march limit and of 64 (8 blocks)
+    // with a limit that saturates the thick side.
+    use thickness_util::assert_same_thickness;
+    use whorl::level_set::thickness::thickness_blocks;
+    use whorl::progress::NoProgress;
+    let ls = level_set(&eccentric(1.0, 0.7, 0.15), 64);
+    for (max_thickness, block) in [(None, 32u32), (Some(0.3), 64)] {
+        let opts = ThicknessOptions {
+            max_thickness,
+            ..ThicknessOptions::default()
+        };
+        let whole = thickness(&ls, &opts).unwrap();
+        let blocked = thickness_blocks(&ls, &opts, block, &NoProgress).unwrap();
+        assert_same_thickness(
+            &whole,
+            &blocked,
+            &format!("blocks of {block}, max thickness {max_thickness:?}"),
+        );
+        assert!(whole.stats.saturated_voxels > 0 || max_thickness.is_none());
+    }
+}

@@ -58,3 +58,70 @@ pub fn eccentric(r2: f64, r1: f64, e: f64) -> Node {
         Node::point([e, 0.0, 0.0], r1),
     ])
 }
+
+/// Asserts that two measurements are the same bit for bit: the thickness grid's tree (every
+/// tile, every leaf in leaf order with its values and active mask), the surface points in
+/// order, and the counts (not the timings). Returns the number of differing voxel values
+/// (0) for the message.
+pub fn assert_same_thickness(a: &Thickness, b: &Thickness, what: &str) {
+    use whorl::grid::TileLevel;
+    assert_eq!(a.voxel_size, b.voxel_size, "{what}: voxel size");
+    assert_eq!(a.saturation, b.saturation, "{what}: saturation");
+    assert_eq!(
+        a.grid.node_counts(),
+        b.grid.node_counts(),
+        "{what}: node counts"
+    );
+    assert_eq!(a.grid.leaf_count(), b.grid.leaf_count(), "{what}: leaves");
+    let mut differ = 0usize;
+    let mut worst = 0.0f32;
+    for (la, lb) in a.grid.leaves_by_index().zip(b.grid.leaves_by_index()) {
+        assert_eq!(la.origin(), lb.origin(), "{what}: leaf order");
+        assert_eq!(
+            la.value_mask(),
+            lb.value_mask(),
+            "{what}: active mask of the leaf at {}",
+            la.origin()
+        );
+        for (x, y) in la.values().iter().zip(lb.values()) {
+            if x.to_bits() != y.to_bits() {
+                differ += 1;
+                worst = worst.max((x - y).abs());
+            }
+        }
+    }
+    assert_eq!(
+        differ, 0,
+        "{what}: {differ} voxel values differ (largest difference {worst})"
+    );
+    for level in TileLevel::ALL {
+        let ta: Vec<_> = a
+            .grid
+            .tiles(level)
+            .map(|t| (t.origin, t.tile.value.to_bits(), t.tile.active))
+            .collect();
+        let tb: Vec<_> = b
+            .grid
+            .tiles(level)
+            .map(|t| (t.origin, t.tile.value.to_bits(), t.tile.active))
+            .collect();
+        assert_eq!(ta, tb, "{what}: tiles of {level:?}");
+    }
+    assert_eq!(a.surface, b.surface, "{what}: surface points");
+    let (sa, sb) = (&a.stats, &b.stats);
+    let counts = |s: &whorl::level_set::thickness::ThicknessStats| {
+        [
+            s.interior_voxels,
+            s.measured_voxels,
+            s.saturated_voxels,
+            s.frozen_voxels,
+            s.marched_voxels,
+            s.domain_leaves as u64,
+            s.ridge_balls,
+            s.saturated_balls,
+            s.uncovered_voxels,
+            s.surface_points as u64,
+        ]
+    };
+    assert_eq!(counts(sa), counts(sb), "{what}: counts");
+}

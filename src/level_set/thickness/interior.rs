@@ -29,10 +29,43 @@ pub(super) struct Interior {
     pub marched: u64,
 }
 
+/// An inclusive box of leaf origins (index space, multiples of the leaf edge) that the
+/// interior domain is restricted to: the leaves of a block and its halo.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Region {
+    /// Least leaf origin.
+    pub lo: IVec3,
+    /// Greatest leaf origin.
+    pub hi: IVec3,
+}
+
+impl Region {
+    /// Whether the leaf at origin `o` lies in the region.
+    #[inline]
+    pub fn contains(&self, o: IVec3) -> bool {
+        o.cmpge(self.lo).all() && o.cmple(self.hi).all()
+    }
+
+    /// Whether the box `[o, o + dim)` meets the region.
+    #[inline]
+    fn meets(&self, o: IVec3, dim: i32) -> bool {
+        (o + IVec3::splat(dim - 1)).cmpge(self.lo).all() && o.cmple(self.hi + (LEAF_DIM - 1)).all()
+    }
+}
+
 /// Builds the interior domain of `ls` and marches inward from the band, as far as `reach`
 /// voxels (∞: until the interior is exhausted).
 pub(super) fn interior_distance(ls: &LevelSet, reach: f32) -> Interior {
+    interior_distance_in(ls, reach, None)
+}
+
+/// [`interior_distance`] with the domain restricted to the leaves of `region` (all of it
+/// when `None`). The restricted domain is the whole one's leaves inside the region, in the
+/// same (file) order; the inside tiles that meet the region stay tiles of [`FAR`] where they
+/// are not split, as in the whole domain, so that a voxel's neighbourhood reads the same.
+pub(super) fn interior_distance_in(ls: &LevelSet, reach: f32, region: Option<Region>) -> Interior {
     let surface = &ls.surface();
+    let inside = |o: IVec3| region.is_none_or(|r| r.contains(o));
     let inv_h = (1.0 / ls.voxel_size()) as f32;
     let band = ls.band() as f32;
     let mut dist = Grid::new(-band);
@@ -41,7 +74,7 @@ pub(super) fn interior_distance(ls: &LevelSet, reach: f32) -> Interior {
     let mut inside_tiles = Vec::new();
     for level in TileLevel::ALL {
         for t in surface.tiles(level) {
-            if t.tile.value < 0.0 {
+            if t.tile.value < 0.0 && region.is_none_or(|r| r.meets(t.origin, t.level.dim())) {
                 inside_tiles.push((t.level, t.origin));
                 dist.set_tile(t.level, t.origin, FAR, false);
             }
@@ -52,6 +85,7 @@ pub(super) fn interior_distance(ls: &LevelSet, reach: f32) -> Interior {
     // inactive interior voxels, −φ/h outside.
     let band_leaves: Vec<Box<Leaf<f32>>> = surface
         .par_leaves()
+        .filter(|leaf| inside(leaf.origin()))
         .map(|leaf| {
             let mut vals = [0.0f32; LEAF_SIZE];
             let mut mask = LeafMask::default();
@@ -88,7 +122,7 @@ pub(super) fn interior_distance(ls: &LevelSet, reach: f32) -> Interior {
                     for dy in -1..=1 {
                         for dz in -1..=1 {
                             let n = *o + IVec3::new(dx, dy, dz) * LEAF_DIM;
-                            if !seen.insert(n.to_array()) {
+                            if !inside(n) || !seen.insert(n.to_array()) {
                                 continue;
                             }
                             if let Probe::Tile { tile, .. } = surface.probe(n)
@@ -111,11 +145,22 @@ pub(super) fn interior_distance(ls: &LevelSet, reach: f32) -> Interior {
         }
     } else {
         for &(level, origin) in &inside_tiles {
+            // The tile's leaves (those in the region): leaf steps [a, b] along each axis.
             let n = level.dim() / LEAF_DIM;
-            for i in 0..n {
-                for j in 0..n {
-                    for k in 0..n {
+            let (a, b) = match region {
+                Some(r) => (
+                    ((r.lo - origin) / LEAF_DIM).max(IVec3::ZERO),
+                    ((r.hi - origin) / LEAF_DIM).min(IVec3::splat(n - 1)),
+                ),
+                None => (IVec3::ZERO, IVec3::splat(n - 1)),
+            };
+            for i in a.x..=b.x {
+                for j in a.y..=b.y {
+                    for k in a.z..=b.z {
                         let o = origin + IVec3::new(i, j, k) * LEAF_DIM;
+                        if !inside(o) {
+                            continue;
+                        }
                         dist.insert_leaf(Box::new(Leaf::new(o, FAR, true)));
                     }
                 }

@@ -41,6 +41,7 @@
 
 #![warn(missing_docs)]
 
+mod blocked;
 mod interior;
 mod paint;
 pub mod report;
@@ -55,6 +56,9 @@ use serde::Serialize;
 use crate::grid::{Accessor, Grid, LEAF_SIZE, TileLevel};
 use crate::level_set::LevelSet;
 
+pub use blocked::{
+    BYTES_PER_DOMAIN_VOXEL, Blocking, HALO_MARGIN, thickness_blocks, thickness_within,
+};
 pub use report::{Report, ReportOptions, ThinRegion, report};
 
 /// Options of [`thickness`].
@@ -251,19 +255,8 @@ pub enum ThicknessError {
     BadOption(String),
 }
 
-/// Measures the local thickness of `ls` (see the module doc).
-pub fn thickness(ls: &LevelSet, opts: &ThicknessOptions) -> Result<Thickness, ThicknessError> {
-    thickness_with(ls, opts, &crate::progress::NoProgress)
-}
-
-/// [`thickness`], reporting the stage `"thickness"` to `progress`: a unit per step (interior
-/// distance, ridge balls, painting, surface points).
-pub fn thickness_with(
-    ls: &LevelSet,
-    opts: &ThicknessOptions,
-    progress: &dyn crate::progress::Progress,
-) -> Result<Thickness, ThicknessError> {
-    let h = ls.voxel_size();
+/// Checks the ranges of the options.
+fn check_options(opts: &ThicknessOptions) -> Result<(), ThicknessError> {
     if let Some(m) = opts.max_thickness
         && !(m.is_finite() && m > 0.0)
     {
@@ -283,6 +276,23 @@ pub fn thickness_with(
             opts.min_slope
         )));
     }
+    Ok(())
+}
+
+/// Measures the local thickness of `ls` (see the module doc).
+pub fn thickness(ls: &LevelSet, opts: &ThicknessOptions) -> Result<Thickness, ThicknessError> {
+    thickness_with(ls, opts, &crate::progress::NoProgress)
+}
+
+/// [`thickness`], reporting the stage `"thickness"` to `progress`: a unit per step (interior
+/// distance, ridge balls, painting, surface points).
+pub fn thickness_with(
+    ls: &LevelSet,
+    opts: &ThicknessOptions,
+    progress: &dyn crate::progress::Progress,
+) -> Result<Thickness, ThicknessError> {
+    let h = ls.voxel_size();
+    check_options(opts)?;
     let limit = opts
         .max_thickness
         .map_or(f32::INFINITY, |m| (m / (2.0 * h)) as f32);
@@ -321,57 +331,28 @@ pub fn thickness_with(
     grid.par_leaves_mut()
         .enumerate()
         .for_each(|(li, mut leaf)| {
-            let d = dist.leaf(li).values();
-            let base = li * LEAF_SIZE;
+            let r = li * LEAF_SIZE..(li + 1) * LEAF_SIZE;
             let (vals, mask) = leaf.parts_mut();
-            for o in 0..LEAF_SIZE {
-                if d[o] > 0.0 {
-                    let k = base + o;
-                    vals[o] = painted.tau[k] * hf;
-                    mask.set(o, !painted.saturated[k]);
-                } else {
-                    vals[o] = 0.0;
-                    mask.set(o, false);
-                }
-            }
+            leaf_thickness(
+                dist.leaf(li).values(),
+                &painted.tau[r.clone()],
+                &painted.saturated[r],
+                hf,
+                vals,
+                mask,
+            );
         });
     drop(painted);
-    // Drop the leaves with no interior voxel (outside the solid). No other pruning: a leaf
-    // of one measured value must stay voxels, not become an active tile.
-    let empty: Vec<IVec3> = grid
-        .leaves_by_index()
-        .filter(|l| l.value_mask().is_empty() && l.values().iter().all(|&v| v == 0.0))
-        .map(|l| l.origin())
-        .collect();
-    for o in empty {
-        grid.set_tile(TileLevel::Tile8, o, 0.0, false);
-    }
+    drop_empty_leaves(&mut grid);
     let t_surface = t3.elapsed().as_secs_f64();
     progress.inc(1);
     progress.finish();
 
-    let measured = grid.active_leaf_voxel_count();
-    let (sat_leaf, interior_leaf) = grid
-        .par_leaves()
-        .map(|l| {
-            let sat = l
-                .value_mask()
-                .iter_zeros()
-                .filter(|&o| l.get(o) > 0.0)
-                .count() as u64;
-            (sat, sat + l.active_count() as u64)
-        })
-        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    let sat_tiles: u64 = TileLevel::ALL
-        .into_iter()
-        .flat_map(|l| grid.tiles(l))
-        .filter(|t| !t.tile.active && t.tile.value > 0.0)
-        .map(|t| t.level.voxel_count())
-        .sum();
+    let gc = grid_counts(&grid);
     let stats = ThicknessStats {
-        interior_voxels: interior_leaf + sat_tiles,
-        measured_voxels: measured,
-        saturated_voxels: sat_leaf + sat_tiles,
+        interior_voxels: gc.interior,
+        measured_voxels: gc.measured,
+        saturated_voxels: gc.saturated,
         frozen_voxels: interior.frozen,
         marched_voxels: interior.marched,
         domain_leaves: dist.leaf_count(),
@@ -394,6 +375,53 @@ pub fn thickness_with(
     })
 }
 
+/// Drops the leaves of a thickness grid with no interior voxel (outside the solid), as
+/// inactive 0 tiles, in leaf order. No other pruning: a leaf of one measured value must stay
+/// voxels, not become an active tile.
+fn drop_empty_leaves(grid: &mut Grid<f32>) {
+    let empty: Vec<IVec3> = grid
+        .leaves_by_index()
+        .filter(|l| l.value_mask().is_empty() && l.values().iter().all(|&v| v == 0.0))
+        .map(|l| l.origin())
+        .collect();
+    for o in empty {
+        grid.set_tile(TileLevel::Tile8, o, 0.0, false);
+    }
+}
+
+/// Voxel counts of a finished thickness grid.
+struct GridCounts {
+    interior: u64,
+    measured: u64,
+    saturated: u64,
+}
+
+fn grid_counts(grid: &Grid<f32>) -> GridCounts {
+    let measured = grid.active_leaf_voxel_count();
+    let (sat_leaf, interior_leaf) = grid
+        .par_leaves()
+        .map(|l| {
+            let sat = l
+                .value_mask()
+                .iter_zeros()
+                .filter(|&o| l.get(o) > 0.0)
+                .count() as u64;
+            (sat, sat + l.active_count() as u64)
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let sat_tiles: u64 = TileLevel::ALL
+        .into_iter()
+        .flat_map(|l| grid.tiles(l))
+        .filter(|t| !t.tile.active && t.tile.value > 0.0)
+        .map(|t| t.level.voxel_count())
+        .sum();
+    GridCounts {
+        interior: interior_leaf + sat_tiles,
+        measured,
+        saturated: sat_leaf + sat_tiles,
+    }
+}
+
 /// The surface points: interior voxels of the band with an exterior axis neighbour.
 fn surface_points(
     ls: &LevelSet,
@@ -407,49 +435,90 @@ fn surface_points(
         .map_init(
             || surface.accessor(),
             |acc, li| {
-                let leaf = dist.leaf(li);
-                let mut out = Vec::new();
-                let Some(sl) = surface.probe_leaf(leaf.origin()) else {
-                    return out;
-                };
-                for o in 0..LEAF_SIZE {
-                    let phi = sl.get(o);
-                    if phi >= 0.0 {
-                        continue;
-                    }
-                    let p = sl.coord_of(o);
-                    let mut nb = [0.0f32; 6];
-                    let mut crossing = false;
-                    for (k, v) in nb.iter_mut().enumerate() {
-                        let mut q = p;
-                        q[k / 2] += if k % 2 == 1 { 1 } else { -1 };
-                        *v = acc.get(q);
-                        crossing |= *v >= 0.0;
-                    }
-                    if !crossing {
-                        continue;
-                    }
-                    // Unit normal from central differences of φ (one-sided where a
-                    // neighbour is clamped at the band's edge would not occur here).
-                    let g = Vec3::new(nb[1] - nb[0], nb[3] - nb[2], nb[5] - nb[4]);
-                    let n = g.normalize_or_zero();
-                    let mut area = 0.0f32;
-                    for (k, &v) in nb.iter().enumerate() {
-                        if v >= 0.0 {
-                            area += h * h * n[k / 2].abs();
-                        }
-                    }
-                    let idx = li * LEAF_SIZE + o;
-                    out.push(SurfacePoint {
-                        ijk: p.to_array(),
-                        thickness: painted.tau[idx] * h,
-                        saturated: painted.saturated[idx],
-                        area,
-                    });
-                }
-                out
+                let r = li * LEAF_SIZE..(li + 1) * LEAF_SIZE;
+                leaf_surface_points(
+                    surface,
+                    acc,
+                    dist.leaf(li).origin(),
+                    &painted.tau[r.clone()],
+                    &painted.saturated[r],
+                    h,
+                )
             },
         )
         .collect();
     per_leaf.into_iter().flatten().collect()
+}
+
+/// The surface points of the leaf at `origin` (`tau`, `saturated`: its painted voxels in
+/// offset order).
+fn leaf_surface_points(
+    surface: &Grid<f32>,
+    acc: &mut Accessor<'_, f32>,
+    origin: IVec3,
+    tau: &[f32],
+    saturated: &[bool],
+    h: f32,
+) -> Vec<SurfacePoint> {
+    let mut out = Vec::new();
+    let Some(sl) = surface.probe_leaf(origin) else {
+        return out;
+    };
+    for o in 0..LEAF_SIZE {
+        let phi = sl.get(o);
+        if phi >= 0.0 {
+            continue;
+        }
+        let p = sl.coord_of(o);
+        let mut nb = [0.0f32; 6];
+        let mut crossing = false;
+        for (k, v) in nb.iter_mut().enumerate() {
+            let mut q = p;
+            q[k / 2] += if k % 2 == 1 { 1 } else { -1 };
+            *v = acc.get(q);
+            crossing |= *v >= 0.0;
+        }
+        if !crossing {
+            continue;
+        }
+        // Unit normal from central differences of φ (one-sided where a
+        // neighbour is clamped at the band's edge would not occur here).
+        let g = Vec3::new(nb[1] - nb[0], nb[3] - nb[2], nb[5] - nb[4]);
+        let n = g.normalize_or_zero();
+        let mut area = 0.0f32;
+        for (k, &v) in nb.iter().enumerate() {
+            if v >= 0.0 {
+                area += h * h * n[k / 2].abs();
+            }
+        }
+        out.push(SurfacePoint {
+            ijk: p.to_array(),
+            thickness: tau[o] * h,
+            saturated: saturated[o],
+            area,
+        });
+    }
+    out
+}
+
+/// The thickness grid's values and active mask of one leaf from its interior distances `d`
+/// and painted voxels (`tau` in voxels, `saturated`), in offset order: τ·h, active unless
+/// saturated, at interior voxels (d > 0); inactive 0 elsewhere.
+fn leaf_thickness(
+    d: &[f32],
+    tau: &[f32],
+    saturated: &[bool],
+    h: f32,
+    vals: &mut [f32],
+    mask: &mut crate::grid::LeafMask,
+) {
+    for o in 0..LEAF_SIZE {
+        if d[o] > 0.0 {
+            vals[o] = tau[o] * h;
+            mask.set(o, !saturated[o]);
+        } else {
+            vals[o] = 0.0;
+            mask.set(o, false);
+        }
+    }
 }

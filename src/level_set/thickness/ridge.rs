@@ -77,8 +77,14 @@ pub(super) fn ridge_balls(
     limit: f32,
     min_slope: f32,
 ) -> (Vec<Ball>, RidgeCounts) {
+    flatten(ridge_balls_per_leaf(dist, limit, min_slope))
+}
+
+/// The balls of [`ridge_balls`] per leaf of `dist` (leaf index order), each leaf's balls
+/// those of its ridge voxels.
+pub(super) fn ridge_balls_per_leaf(dist: &Grid<f32>, limit: f32, min_slope: f32) -> Vec<Vec<Ball>> {
     let dirs = directions();
-    let per_leaf: Vec<Vec<Ball>> = (0..dist.leaf_count())
+    (0..dist.leaf_count())
         .into_par_iter()
         .map_init(
             || (dist.accessor(), vec![0.0f32; (E * E * E) as usize]),
@@ -178,7 +184,11 @@ pub(super) fn ridge_balls(
                 out
             },
         )
-        .collect();
+        .collect()
+}
+
+/// The balls of every leaf in order, with their counts.
+pub(super) fn flatten(per_leaf: Vec<Vec<Ball>>) -> (Vec<Ball>, RidgeCounts) {
     let mut counts = RidgeCounts::default();
     let total: usize = per_leaf.iter().map(Vec::len).sum();
     let mut balls = Vec::with_capacity(total);
