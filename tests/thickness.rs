@@ -236,3 +236,155 @@ fn blocked_thickness_equals_untiled() {
         assert!(whole.stats.saturated_voxels > 0 || max_thickness.is_none());
     }
 }
+
+#[test]
+fn thickness_within_a_budget_runs_by_blocks_with_the_same_result() {
+    // A thin torus (tube radius 0.1, about 9 voxels) at res 160, with a budget of the fixed
+    // part plus 80 % of the untiled working memory: blocks of 64 with their halos fit.
+    use thickness_util::assert_same_thickness;
+    use whorl::level_set::thickness::{Blocking, memory_estimate, thickness_within};
+    use whorl::progress::NoProgress;
+    let ls = level_set(&Node::circle([0.0; 3], [0.0, 1.0, 0.0], 1.0, 0.1), 160);
+    let opts = ThicknessOptions::default();
+    let est = memory_estimate(&ls);
+    assert!(est.fixed > 0 && est.untiled > 0, "{est:?}");
+    let (whole, how) = thickness_within(&ls, &opts, u64::MAX, &NoProgress).unwrap();
+    assert_eq!(how, Blocking::Untiled);
+    let (blocked, how) =
+        thickness_within(&ls, &opts, est.fixed + est.untiled / 5 * 4, &NoProgress).unwrap();
+    assert!(matches!(how, Blocking::Blocks(_)), "{how:?}");
+    assert_same_thickness(&whole, &blocked, &format!("{how:?}"));
+    // Below what the level set and the result take: one clear error, no measurement.
+    let err = thickness_within(&ls, &opts, est.fixed / 2, &NoProgress).unwrap_err();
+    assert!(err.to_string().contains("too small"), "{err}");
+}
+
+/// Runs `whorl thickness` with `args`; the report as JSON.
+fn cli_thickness(dir: &std::path::Path, name: &str, args: &[String]) -> serde_json::Value {
+    let report = dir.join(format!("{name}.json"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_whorl"))
+        .arg("thickness")
+        .args(args)
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{name}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap()
+}
+
+/// A report without what differs between runs (timings, memory, outputs, how it ran).
+fn comparable(mut r: serde_json::Value) -> serde_json::Value {
+    let o = r.as_object_mut().unwrap();
+    for k in ["timings", "peak_rss_bytes", "outputs", "blocking"] {
+        o.remove(k);
+    }
+    let st = o["stats"].as_object_mut().unwrap();
+    st.retain(|k, _| !k.starts_with("t_"));
+    r
+}
+
+#[test]
+fn thickness_of_a_model_takes_its_parameters_seed_and_blocks() {
+    // The hollow murex through the command line: `--param`/`--seed` reach the model (the
+    // hollow shell has fewer interior voxels than the solid one; another seed moves the
+    // bumps), blocks give the same .vdb bytes and report, and the report has the parts and
+    // the profile along θ.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["murex", "--res", "96", "--param", "textures=false"];
+    let with = |extra: &[&str]| -> Vec<String> {
+        base.iter()
+            .chain(extra)
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+    };
+    let a_vdb = d.join("a.vdb");
+    let b_vdb = d.join("b.vdb");
+    let prof = d.join("profile.png");
+    let hollow = with(&[
+        "--param",
+        "wall=0.1",
+        "-o",
+        a_vdb.to_str().unwrap(),
+        "--profile",
+        prof.to_str().unwrap(),
+    ]);
+    let a = cli_thickness(d, "a", &hollow);
+    let blocked = with(&[
+        "--param",
+        "wall=0.1",
+        "-o",
+        b_vdb.to_str().unwrap(),
+        "--profile",
+        prof.to_str().unwrap(),
+        "--block",
+        "32",
+    ]);
+    let b = cli_thickness(d, "b", &blocked);
+    assert_eq!(a["blocking"], "Untiled");
+    assert_eq!(b["blocking"]["Blocks"], 32);
+    assert!(
+        std::fs::read(&a_vdb).unwrap() == std::fs::read(&b_vdb).unwrap(),
+        "blocked .vdb differs from the untiled one"
+    );
+    assert_eq!(comparable(a.clone()), comparable(b));
+
+    let solid = cli_thickness(d, "solid", &with(&[]));
+    let seed2 = cli_thickness(d, "seed2", &with(&["--param", "wall=0.1", "--seed", "2"]));
+    let n = |r: &serde_json::Value| r["interior_voxels"].as_u64().unwrap();
+    assert!(n(&a) < n(&solid), "hollow {} vs solid {}", n(&a), n(&solid));
+    assert_ne!(n(&a), n(&seed2), "--seed 2 gives the same shell");
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_whorl"))
+        .args(["thickness", "murex", "--res", "32", "--param", "no_such_key=1"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("no_such_key"));
+
+    // Parts: named, their points adding up to the surface's.
+    let parts = a["parts"].as_array().unwrap();
+    let names: Vec<&str> = parts.iter().filter_map(|p| p["name"].as_str()).collect();
+    assert!(names.contains(&"body") && names.contains(&"varix"), "{names:?}");
+    let pts: u64 = parts
+        .iter()
+        .map(|p| p["surface_points"].as_u64().unwrap())
+        .sum();
+    assert_eq!(pts, a["surface"]["points"].as_u64().unwrap());
+    for p in parts {
+        if let (Some(lo), Some(med), Some(hi)) = (
+            p["min"].as_f64(),
+            p["percentiles"]["50"].as_f64(),
+            p["max"].as_f64(),
+        ) {
+            assert!(lo <= med && med <= hi, "{p}");
+        }
+    }
+    // The profile: rows of 10° within the body's angles (0 to the end angle, the canal and
+    // the lip's varix up to a turn beyond), every measured surface point in one row.
+    let end = whorl::models::murex::end_angle(&whorl::models::murex::MurexParams::default());
+    let rows = a["profile"].as_array().unwrap();
+    assert!(rows.len() > 20, "{} rows", rows.len());
+    let mut in_rows = 0;
+    for r in rows {
+        let (lo, hi) = (r["lo"].as_f64().unwrap(), r["hi"].as_f64().unwrap());
+        assert!((hi - lo - 10.0).abs() < 1e-9 && lo >= 0.0 && hi <= end + 370.0, "{r}");
+        in_rows += r["points"].as_u64().unwrap();
+    }
+    let sat_pts: u64 = parts
+        .iter()
+        .map(|p| p["saturated_points"].as_u64().unwrap())
+        .sum();
+    // (Points on the shell axis have no angle: the few voxels of the columella's axis.)
+    let measured = pts - sat_pts;
+    assert!(
+        in_rows <= measured && in_rows + 50 >= measured,
+        "{in_rows} of {measured} points in the profile"
+    );
+    let png = std::fs::read(&prof).unwrap();
+    assert!(png.starts_with(b"\x89PNG"));
+}

@@ -16,10 +16,12 @@ use whorl::io::vdb::{
 };
 use whorl::level_set::LevelSet;
 use whorl::level_set::thickness::{
-    Report, ReportOptions, Thickness, ThicknessOptions, report, thickness_with,
+    Blocking, Report, ReportOptions, Thickness, ThicknessOptions, part_stats, profile, report,
+    thickness_blocks, thickness_with, thickness_within,
 };
 use whorl::render::chart::{
     ColorScale, HistogramStyle, legend, lin, surface_colors, write_histogram_png,
+    write_profile_png,
 };
 
 use super::args::ModelArgs;
@@ -72,6 +74,27 @@ pub struct Args {
     /// About how many histogram bins.
     #[arg(long, default_value_t = 40)]
     pub bins: usize,
+    /// Write the thickness profile along the shell's growth (PNG): thickness of the surface
+    /// against the helico-spiral angle θ of the murex (a `murex` model, or a .vdb built from
+    /// it with the same `--param`/`--params`); the table is in the report (`profile`).
+    #[arg(long, value_name = "OUT.png")]
+    pub profile: Option<PathBuf>,
+    /// Width of the profile's rows in degrees of θ.
+    #[arg(long, default_value_t = 10.0, value_name = "DEGREES")]
+    pub profile_step: f64,
+    /// For a .vdb: also read its `part` (and `color`) grids, for the statistics per part
+    /// (a model's parts are always there).
+    #[arg(long)]
+    pub parts: bool,
+    /// Peak memory to aim for in the measurement, e.g. `8G`, `512M` (as `whorl build
+    /// --max-memory`). When the untiled measurement is estimated to need more, it runs by
+    /// blocks with halos (the same values, bit for bit). Default: no limit (untiled).
+    #[arg(long, value_name = "SIZE", value_parser = super::build::parse_size)]
+    pub max_memory: Option<u64>,
+    /// Always measure by cubic blocks of this edge in voxels (a multiple of 8; for tests and
+    /// benchmarks: the values are the same).
+    #[arg(long, value_name = "VOXELS", conflicts_with = "max_memory")]
+    pub block: Option<u32>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -90,6 +113,8 @@ struct FileReport<'a> {
     origin: [f64; 3],
     #[serde(flatten)]
     report: &'a Report,
+    /// How the measurement ran: untiled or by blocks of an edge (voxels).
+    blocking: Blocking,
     timings: Timings,
     peak_rss_bytes: Option<u64>,
     outputs: Vec<String>,
@@ -114,7 +139,8 @@ pub fn run(a: Args) -> Result<()> {
         .maybe_output("--report", a.report.as_ref(), &[])
         .maybe_output("--histogram", a.histogram.as_ref(), &[])
         .maybe_output("--mesh", a.mesh.as_ref(), super::MESH_FORMATS)
-        .maybe_output("--preview", a.preview.as_ref(), &[]);
+        .maybe_output("--preview", a.preview.as_ref(), &[])
+        .maybe_output("--profile", a.profile.as_ref(), &[]);
     })?;
     let pool = super::thread_pool(a.threads)?;
     pool.install(|| measure(&a))
@@ -133,7 +159,7 @@ fn load(a: &Args) -> Result<Input> {
         // The measure needs the distance only; the output file holds no attributes.
         let select = Select {
             grid: a.grid.clone(),
-            attributes: false,
+            attributes: a.parts,
         };
         let f = super::read_level_set(path, &select)?;
         return Ok(Input {
@@ -161,21 +187,48 @@ fn measure(a: &Args) -> Result<()> {
     {
         bail!("--min must be a thickness > 0, got {m}");
     }
+    if !(a.profile_step.is_finite() && a.profile_step > 0.0 && a.profile_step <= 360.0) {
+        bail!(
+            "--profile-step must be within (0, 360] degrees, got {}",
+            a.profile_step
+        );
+    }
+    // The spiral of the profile (checked before the measurement).
+    let growth = match &a.profile {
+        Some(_) => Some(GrowthAngle::new(&a.input, &a.model_args)?),
+        None => None,
+    };
     let t1 = Instant::now();
     let opts = ThicknessOptions {
         max_thickness: a.max_thickness,
         ..ThicknessOptions::default()
     };
-    let th = thickness_with(ls, &opts, &super::progress::StageBars::new(&a.input))?;
+    let bars = super::progress::StageBars::new(&a.input);
+    let (th, blocking) = match (a.max_memory, a.block) {
+        (Some(m), _) => thickness_within(ls, &opts, m, &bars)?,
+        (None, Some(b)) => (thickness_blocks(ls, &opts, b, &bars)?, Blocking::Blocks(b)),
+        (None, None) => (thickness_with(ls, &opts, &bars)?, Blocking::Untiled),
+    };
     let t_th = t1.elapsed().as_secs_f64();
     let t2 = Instant::now();
-    let rep = report(
+    let mut rep = report(
         &th,
         &ReportOptions {
             min_thickness: a.min,
             bins: a.bins,
         },
     );
+    if input.attributes || a.parts {
+        let names = if is_murex(&a.input) {
+            whorl::models::murex::part::NAMES
+        } else {
+            &[]
+        };
+        rep.parts = part_stats(&th, ls.part(), names, rep.bin_width);
+    }
+    if let Some(g) = &growth {
+        rep.profile = profile(&th, a.profile_step, |w| g.theta(w));
+    }
     let t_rep = t2.elapsed().as_secs_f64();
     let mut outputs = Vec::new();
 
@@ -186,6 +239,16 @@ fn measure(a: &Args) -> Result<()> {
             ..HistogramStyle::default()
         };
         write_histogram_png(p, &rep, &style)
+            .with_context(|| format!("cannot write {}", p.display()))?;
+        outputs.push(p.display().to_string());
+    }
+    if let Some(p) = &a.profile {
+        super::ensure_parent(p)?;
+        let style = HistogramStyle {
+            title: format!("THICKNESS ALONG THE GROWTH ANGLE: {}", display_name(&a.input)),
+            ..HistogramStyle::default()
+        };
+        write_profile_png(p, &rep.profile, &style)
             .with_context(|| format!("cannot write {}", p.display()))?;
         outputs.push(p.display().to_string());
     }
@@ -239,6 +302,7 @@ fn measure(a: &Args) -> Result<()> {
             input: &a.input,
             origin: input.ls.transform().origin.to_array(),
             report: &rep,
+            blocking,
             timings: Timings {
                 level_set: t_ls,
                 thickness: t_th,
@@ -251,6 +315,67 @@ fn measure(a: &Args) -> Result<()> {
         super::write_json(p, &fr)?;
     }
     Ok(())
+}
+
+/// Whether the input is the built-in murex.
+fn is_murex(input: &str) -> bool {
+    input == "murex"
+}
+
+/// The helico-spiral angle θ of growth of a point of the murex (docs/thickness.md): the
+/// point is taken back to the chapter frame (the inverse of `murex::upright`), its angle
+/// about the shell axis gives θ modulo 360°, and the whorl it lies in is the turn whose
+/// spiral centre (eq 10.1–10.2) is nearest in units of that turn's tube size D(θ) (eq 10.3).
+struct GrowthAngle {
+    spiral: whorl::models::murex::HelicoSpiral,
+    /// θ of the body's end (the aperture's lip).
+    end: f64,
+    /// The rotation from the upright (world) frame back to the chapter frame.
+    to_chapter: glam::DQuat,
+}
+
+impl GrowthAngle {
+    fn new(input: &str, m: &ModelArgs) -> Result<GrowthAngle> {
+        let from_file = input.ends_with(".vdb");
+        if !from_file && !is_murex(input) {
+            bail!(
+                "--profile measures along the murex's growth: the input must be `murex` or a                  .vdb built from it (with the same --param/--params), got {input}"
+            );
+        }
+        let p = whorl::pipeline::ModelParams {
+            file: m.param_file.clone(),
+            assignments: m.params.clone(),
+        }
+        .murex()?;
+        let end = whorl::models::murex::end_angle(&p);
+        let e = end.rem_euclid(360.0).to_radians();
+        let to_upright =
+            glam::DQuat::from_rotation_y(e) * glam::DQuat::from_rotation_x(std::f64::consts::PI);
+        Ok(GrowthAngle {
+            spiral: p.spiral(),
+            end,
+            to_chapter: to_upright.inverse(),
+        })
+    }
+
+    /// θ (degrees) of the world point `w`; `None` on the shell axis.
+    fn theta(&self, w: DVec3) -> Option<f64> {
+        let q = self.to_chapter * w;
+        if q.x.hypot(q.z) < 1e-12 {
+            return None;
+        }
+        let base = (-q.z).atan2(q.x).to_degrees().rem_euclid(360.0);
+        let turns = (self.end / 360.0).ceil() as i64 + 1;
+        (0..=turns)
+            .map(|k| base + 360.0 * k as f64)
+            .filter(|&t| t <= self.end + 360.0)
+            .map(|t| {
+                let d = (q - self.spiral.point(t)).length() / self.spiral.size(t);
+                (d, t)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, t)| t)
+    }
 }
 
 fn display_name(input: &str) -> String {

@@ -11,11 +11,15 @@
 //! the largest interior distance (voxels), every input of a block's voxels lies within
 //! 2R + slack + 5 voxels of the block; the halo is that plus [`HALO_MARGIN`] for the
 //! sideways reach of the second-order march (a marched value also reads its neighbours along
-//! the wall). Under a march limit L (`max_thickness`) R = L + 2, and the halo also covers the
-//! leaf-by-leaf reach test that chooses which inside tiles are split (`interior`).
+//! the wall). Under a march limit L (`max_thickness`) R = L + 2 everywhere, and the halo also
+//! covers the leaf-by-leaf reach test that chooses which inside tiles are split (`interior`).
 //!
-//! R comes from `max_thickness` or from a first pass: the interior distance alone, block by
-//! block, with a halo that doubles until the block's largest distance is well inside it.
+//! Without a limit, R is local: a first pass marches the interior distance alone, block by
+//! block of [`GRAIN`] voxels, each with a halo that doubles until the block's largest
+//! distance is well inside it, and keeps each grain block's largest distance. A block's halo
+//! is then grown until it covers 2R + slack + 5 + margin for the largest R of every grain
+//! block it meets (a ball reaching the block comes from within its radius of it), so thin
+//! walls get thin halos and only the blocks near thick places pay for them.
 //!
 //! # Same values as untiled
 //! The block's domain is the whole domain's leaves inside the block and its halo, in the same
@@ -79,39 +83,51 @@ pub fn thickness_within(
 ) -> Result<(Thickness, Blocking), ThicknessError> {
     check_options(opts)?;
     let counts = CellCounts::of(ls);
-    let fixed = ls_bytes(ls) + counts.total * OUTPUT_LEAF_BYTES;
-    let whole = counts.total * LEAF_SIZE as u64 * BYTES_PER_DOMAIN_VOXEL;
-    if fixed + whole <= max_memory {
-        return Ok((
-            super::thickness_with(ls, opts, progress)?,
-            Blocking::Untiled,
-        ));
+    let MemoryEstimate { fixed, untiled } = counts.estimate(ls);
+    if fixed + untiled <= max_memory {
+        return Ok((super::thickness_with(ls, opts, progress)?, Blocking::Untiled));
     }
     let avail = max_memory.saturating_sub(fixed);
-    let halo = match opts.max_thickness {
-        Some(_) => halo_for(limit_of(ls, opts) + 2.0, opts.slack),
-        None => FIRST_HALO,
-    };
-    let Some(edge) = counts.largest_block(halo, avail) else {
+    let reach = Reach::of(ls, opts, progress);
+    let mut edge = 1024u32;
+    while edge >= MIN_BLOCK && counts.need(ls, edge as i32, &reach, opts.slack) > avail {
+        edge /= 2;
+    }
+    if edge < MIN_BLOCK {
         return Err(ThicknessError::BadOption(format!(
-            "--max-memory {} MB is too small: the level set and the thickness grid take {} MB \
-             and the smallest blocks need {} MB more",
+            "a memory budget of {} MB is too small: the level set and the thickness grid take \
+             {} MB and the smallest blocks need {} MB more",
             max_memory >> 20,
             fixed >> 20,
-            counts.need(MIN_BLOCK, halo) >> 20
+            counts.need(ls, MIN_BLOCK as i32, &reach, opts.slack) >> 20
         )));
-    };
-    let t = thickness_blocks_sized(ls, opts, edge, Some((&counts, avail)), progress)?;
+    }
+    let t = measure_blocks(ls, opts, edge as i32, &reach, progress);
     Ok((t, Blocking::Blocks(edge)))
 }
 
+/// The memory estimate of a measurement that [`thickness_within`] decides by (bytes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct MemoryEstimate {
+    /// What any measurement holds: the level set's grids and the thickness grid.
+    pub fixed: u64,
+    /// The working memory of the untiled measurement (over the whole interior domain).
+    pub untiled: u64,
+}
+
+/// The memory estimate of measuring `ls` (see [`MemoryEstimate`]).
+pub fn memory_estimate(ls: &LevelSet) -> MemoryEstimate {
+    CellCounts::of(ls).estimate(ls)
+}
+
 /// The smallest block edge [`thickness_within`] chooses.
-const MIN_BLOCK: u32 = 32;
+const MIN_BLOCK: u32 = 64;
 
 /// Measures the thickness of `ls` by cubic blocks of `block` voxels (a multiple of 8, at
 /// least 8) with halos (see the module doc): the same [`Thickness`] as
 /// [`thickness`](super::thickness), with the working memory of one block and its halo.
-/// Reports the stage `"thickness"` to `progress`, a unit per block and pass.
+/// Reports the stages `"thickness: largest distance"` (the first pass, a unit per block of
+/// [`GRAIN`]) and `"thickness"` (a unit per block) to `progress`.
 pub fn thickness_blocks(
     ls: &LevelSet,
     opts: &ThicknessOptions,
@@ -119,7 +135,87 @@ pub fn thickness_blocks(
     progress: &dyn Progress,
 ) -> Result<Thickness, ThicknessError> {
     check_options(opts)?;
-    thickness_blocks_sized(ls, opts, block, None, progress)
+    if block < LEAF_DIM as u32 || block % LEAF_DIM as u32 != 0 || block > 1 << 20 {
+        return Err(ThicknessError::BadOption(format!(
+            "the block edge must be a multiple of 8 voxels (8 to 2^20), got {block}"
+        )));
+    }
+    let reach = Reach::of(ls, opts, progress);
+    Ok(measure_blocks(ls, opts, block as i32, &reach, progress))
+}
+
+/// Edge (voxels) of the blocks of the first pass, whose largest distances give every block's
+/// halo.
+pub const GRAIN: i32 = 64;
+
+/// The largest interior distance (voxels) per block of [`GRAIN`] voxels (from the first
+/// pass), or one bound everywhere (the march limit).
+enum Reach {
+    Limit(f32),
+    Grain(HashMap<[i32; 3], f32>),
+}
+
+impl Reach {
+    fn of(ls: &LevelSet, opts: &ThicknessOptions, progress: &dyn Progress) -> Reach {
+        if opts.max_thickness.is_some() {
+            return Reach::Limit(limit_of(ls, opts) + 2.0);
+        }
+        let list = blocks(ls, GRAIN);
+        progress.start("thickness: largest distance", list.len() as u64);
+        let mut map = HashMap::with_capacity(list.len());
+        for lo in list {
+            map.insert(lo.to_array(), block_max_distance(ls, lo, GRAIN));
+            progress.inc(1);
+        }
+        progress.finish();
+        Reach::Grain(map)
+    }
+
+    /// The largest distance over the grain blocks meeting the box `[lo, hi]` (voxels).
+    fn max_in(&self, lo: IVec3, hi: IVec3) -> f32 {
+        match self {
+            Reach::Limit(r) => *r,
+            Reach::Grain(map) => {
+                let a = lo.div_euclid(IVec3::splat(GRAIN));
+                let b = hi.div_euclid(IVec3::splat(GRAIN));
+                let span = (b - a + IVec3::ONE).as_i64vec3();
+                let mut m = 0.0f32;
+                if (span.x * span.y * span.z) as usize > map.len() {
+                    for (k, &r) in map {
+                        let c = IVec3::from_array(*k) / GRAIN;
+                        if c.cmpge(a).all() && c.cmple(b).all() {
+                            m = m.max(r);
+                        }
+                    }
+                    return m;
+                }
+                for x in a.x..=b.x {
+                    for y in a.y..=b.y {
+                        for z in a.z..=b.z {
+                            if let Some(&r) = map.get(&[x * GRAIN, y * GRAIN, z * GRAIN]) {
+                                m = m.max(r);
+                            }
+                        }
+                    }
+                }
+                m
+            }
+        }
+    }
+
+    /// The halo of the block at `lo` of edge `edge`: grown until it covers twice the largest
+    /// distance of every grain block it meets (see the module doc).
+    fn halo(&self, lo: IVec3, edge: i32, slack: f32) -> i32 {
+        let hi = lo + IVec3::splat(edge - 1);
+        let mut halo = halo_for(self.max_in(lo, hi), slack);
+        loop {
+            let next = halo_for(self.max_in(lo - halo, hi + halo), slack);
+            if next <= halo {
+                return halo;
+            }
+            halo = next;
+        }
+    }
 }
 
 fn limit_of(ls: &LevelSet, opts: &ThicknessOptions) -> f32 {
@@ -189,6 +285,13 @@ impl CellCounts {
         CellCounts { cells, total }
     }
 
+    fn estimate(&self, ls: &LevelSet) -> MemoryEstimate {
+        MemoryEstimate {
+            fixed: ls_bytes(ls) + self.total * OUTPUT_LEAF_BYTES,
+            untiled: self.total * LEAF_SIZE as u64 * BYTES_PER_DOMAIN_VOXEL,
+        }
+    }
+
     /// Domain leaves (over-estimated) in the box `[lo, hi]` (voxels, inclusive).
     fn leaves_in(&self, lo: IVec3, hi: IVec3) -> u64 {
         let a = lo.div_euclid(IVec3::splat(CELL));
@@ -216,40 +319,18 @@ impl CellCounts {
         n
     }
 
-    /// The working bytes of the fullest block of edge `edge` with halo `halo`.
-    fn need(&self, edge: u32, halo: i32) -> u64 {
-        let e = edge as i32;
-        let keys: BTreeSet<[i32; 3]> = self
-            .cells
-            .keys()
-            .map(|k| {
-                (IVec3::from_array(*k) * CELL)
-                    .div_euclid(IVec3::splat(e))
-                    .to_array()
-            })
-            .collect();
-        keys.iter()
-            .map(|k| {
-                let lo = IVec3::from_array(*k) * e;
-                self.leaves_in(lo - halo, lo + IVec3::splat(e - 1) + halo)
+    /// The working bytes of the fullest block of edge `edge`, each with its halo.
+    fn need(&self, ls: &LevelSet, edge: i32, reach: &Reach, slack: f32) -> u64 {
+        blocks(ls, edge)
+            .into_iter()
+            .map(|lo| {
+                let halo = reach.halo(lo, edge, slack);
+                self.leaves_in(lo - halo, lo + IVec3::splat(edge - 1) + halo)
             })
             .max()
             .unwrap_or(0)
             * LEAF_SIZE as u64
             * BYTES_PER_DOMAIN_VOXEL
-    }
-
-    /// The largest block edge (a power of two from 1024 down to [`MIN_BLOCK`]) whose fullest
-    /// block fits in `avail` bytes.
-    fn largest_block(&self, halo: i32, avail: u64) -> Option<u32> {
-        let mut e = 1024u32;
-        while e >= MIN_BLOCK {
-            if self.need(e, halo) <= avail {
-                return Some(e);
-            }
-            e /= 2;
-        }
-        None
     }
 }
 
@@ -310,54 +391,22 @@ struct BlockOut {
     t_surface: f64,
 }
 
-fn thickness_blocks_sized(
+fn measure_blocks(
     ls: &LevelSet,
     opts: &ThicknessOptions,
-    block: u32,
-    budget: Option<(&CellCounts, u64)>,
+    edge: i32,
+    reach: &Reach,
     progress: &dyn Progress,
-) -> Result<Thickness, ThicknessError> {
-    if block < LEAF_DIM as u32 || block % LEAF_DIM as u32 != 0 || block > 1 << 20 {
-        return Err(ThicknessError::BadOption(format!(
-            "the block edge must be a multiple of 8 voxels (8 to 2^20), got {block}"
-        )));
-    }
+) -> Thickness {
     let h = ls.voxel_size();
     let hf = h as f32;
     let limit = limit_of(ls, opts);
     let bound = opts.max_thickness.map(|m| m as f32);
-    let mut edge = block as i32;
-    let mut list = blocks(ls, edge);
-
-    // The largest interior distance: the limit, or the first pass.
-    let t0 = Instant::now();
-    let r = if opts.max_thickness.is_none() {
-        progress.start("thickness: largest distance", list.len() as u64);
-        let mut r = 0.0f32;
-        for &lo in &list {
-            r = r.max(block_max_distance(ls, lo, edge));
-            progress.inc(1);
-        }
-        progress.finish();
-        r
-    } else {
-        limit + 2.0
-    };
-    let t_first = t0.elapsed().as_secs_f64();
-    let halo = halo_for(r, opts.slack);
-    // With the true halo known, the largest blocks that fit the budget (never larger than
-    // asked: the first pass may have used larger ones).
-    if let Some((counts, avail)) = budget {
-        let e = counts.largest_block(halo, avail).unwrap_or(MIN_BLOCK) as i32;
-        if e < edge {
-            edge = e;
-            list = blocks(ls, edge);
-        }
-    }
-
+    let list = blocks(ls, edge);
     let mut outs = Vec::with_capacity(list.len());
     progress.start("thickness", list.len() as u64);
     for &lo in &list {
+        let halo = reach.halo(lo, edge, opts.slack);
         outs.push(measure_block(ls, opts, limit, hf, lo, edge, halo));
         progress.inc(1);
     }
@@ -384,10 +433,7 @@ fn thickness_blocks_sized(
     let bound_or_zero = bound.unwrap_or(0.0);
     let mut grid = skel.map_values(|d| if d == FAR { bound_or_zero } else { 0.0 });
     drop(skel);
-    let mut stats = ThicknessStats {
-        t_interior: t_first,
-        ..ThicknessStats::default()
-    };
+    let mut stats = ThicknessStats::default();
     let mut per_leaf_surface = Vec::new();
     for b in outs {
         stats.frozen_voxels += b.frozen;
@@ -416,14 +462,14 @@ fn thickness_blocks_sized(
     stats.saturated_voxels = gc.saturated;
     stats.surface_points = surface.len();
     stats.t_surface += t3.elapsed().as_secs_f64();
-    Ok(Thickness {
+    Thickness {
         grid,
         voxel_size: h,
         transform: ls.transform(),
         saturation: bound,
         surface,
         stats,
-    })
+    }
 }
 
 /// The largest interior distance (voxels) of the block at `lo`, marched with a halo that

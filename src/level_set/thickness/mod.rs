@@ -57,9 +57,12 @@ use crate::grid::{Accessor, Grid, LEAF_SIZE, TileLevel};
 use crate::level_set::LevelSet;
 
 pub use blocked::{
-    BYTES_PER_DOMAIN_VOXEL, Blocking, HALO_MARGIN, thickness_blocks, thickness_within,
+    BYTES_PER_DOMAIN_VOXEL, Blocking, HALO_MARGIN, MemoryEstimate, memory_estimate,
+    thickness_blocks, thickness_within,
 };
-pub use report::{Report, ReportOptions, ThinRegion, report};
+pub use report::{
+    PartStats, ProfileRow, Report, ReportOptions, Stats, ThinRegion, part_stats, profile, report,
+};
 
 /// Options of [`thickness`].
 #[derive(Clone, Copy, Debug, PartialEq)]

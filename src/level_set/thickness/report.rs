@@ -3,6 +3,11 @@
 //! apart, the surface map's area-weighted summary, and the thin regions: 26-connected
 //! components of surface points thinner than a minimum, with their size and place.
 //!
+//! Two breakdowns are over the *surface points* (the interior voxels on the surface, each the
+//! wall's thickness where it meets the surface): [`part_stats`] per part id of the level set
+//! (the part is known exactly there, in the band) and [`profile`] along an angle given per
+//! point (for a shell, the helico-spiral angle θ of growth).
+//!
 //! Everything is in world units. Percentiles come from a 4096-bin histogram between min and
 //! max (error ≤ (max − min)/4096), so memory does not grow with the voxel count.
 
@@ -125,6 +130,10 @@ pub struct Report {
     pub area_below_min: Option<f64>,
     /// The thin regions, largest area first.
     pub thin_regions: Vec<ThinRegion>,
+    /// Statistics per part (empty unless filled by [`part_stats`]: a level set with part ids).
+    pub parts: Vec<PartStats>,
+    /// The thickness profile along an angle of growth (empty unless filled by [`profile`]).
+    pub profile: Vec<ProfileRow>,
     /// Counts and timings of the measurement.
     pub stats: ThicknessStats,
 }
@@ -146,26 +155,32 @@ pub fn nice_step(x: f64) -> f64 {
 /// Builds the report of a measurement.
 pub fn report(t: &Thickness, opts: &ReportOptions) -> Report {
     let h = t.voxel_size;
-    // Pass 1: count, min, max, sums.
-    let (n, lo, hi, s1, s2) = t
-        .grid
-        .par_leaves()
-        .map(|l| {
+    // Pass 1: count, min, max, sums. The sums are taken over fixed runs of leaves and then
+    // added in order, so that they are the same bits at any thread count.
+    const RUN: usize = 1024;
+    let nl = t.grid.leaf_count();
+    let partial: Vec<(u64, f64, f64, f64, f64)> = (0..nl.div_ceil(RUN))
+        .into_par_iter()
+        .map(|run| {
             let mut r = (0u64, f64::INFINITY, f64::NEG_INFINITY, 0.0f64, 0.0f64);
-            for o in l.value_mask().iter_ones() {
-                let v = l.get(o) as f64;
-                r.0 += 1;
-                r.1 = r.1.min(v);
-                r.2 = r.2.max(v);
-                r.3 += v;
-                r.4 += v * v;
+            for li in run * RUN..((run + 1) * RUN).min(nl) {
+                let l = t.grid.leaf(li);
+                for o in l.value_mask().iter_ones() {
+                    let v = l.get(o) as f64;
+                    r.0 += 1;
+                    r.1 = r.1.min(v);
+                    r.2 = r.2.max(v);
+                    r.3 += v;
+                    r.4 += v * v;
+                }
             }
             r
         })
-        .reduce(
-            || (0, f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0),
-            |a, b| (a.0 + b.0, a.1.min(b.1), a.2.max(b.2), a.3 + b.3, a.4 + b.4),
-        );
+        .collect();
+    let (n, lo, hi, s1, s2) = partial.into_iter().fold(
+        (0, f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0),
+        |a, b| (a.0 + b.0, a.1.min(b.1), a.2.max(b.2), a.3 + b.3, a.4 + b.4),
+    );
     let have = n > 0;
     let mean = have.then(|| s1 / n as f64);
     let std = mean.map(|m| (s2 / n as f64 - m * m).max(0.0).sqrt());
@@ -297,6 +312,8 @@ pub fn report(t: &Thickness, opts: &ReportOptions) -> Report {
         min_thickness: opts.min_thickness,
         area_below_min,
         thin_regions,
+        parts: Vec::new(),
+        profile: Vec::new(),
         stats: *st,
     }
 }
@@ -381,4 +398,226 @@ pub fn thin_regions(t: &Thickness, min: f64) -> Vec<ThinRegion> {
             .then(a.bbox_min[2].total_cmp(&b.bbox_min[2]))
     });
     regions
+}
+
+/// Statistics of a set of thickness values (world units): the same figures as the report's
+/// over the interior voxels, here over surface points.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Stats {
+    /// Values.
+    pub count: u64,
+    /// Least value.
+    pub min: Option<f64>,
+    /// Mean.
+    pub mean: Option<f64>,
+    /// Standard deviation.
+    pub std: Option<f64>,
+    /// Greatest value.
+    pub max: Option<f64>,
+    /// Percentiles "5", "25", "50", "75", "95" (linear between the sorted values).
+    pub percentiles: BTreeMap<String, f64>,
+    /// Counts in the bins of the report's histogram (its `bin_width`), up to the last
+    /// non-empty one.
+    pub histogram: Vec<Bin>,
+}
+
+/// The percentile `p` (0..=100) of sorted values, linear between neighbours.
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    let x = p / 100.0 * (sorted.len() - 1) as f64;
+    let i = x.floor() as usize;
+    let j = (i + 1).min(sorted.len() - 1);
+    sorted[i] + (sorted[j] - sorted[i]) * (x - i as f64)
+}
+
+impl Stats {
+    /// The statistics of `values` (sorted here), binned by `bin_width`.
+    pub fn of(values: &mut [f64], bin_width: f64) -> Stats {
+        values.sort_unstable_by(f64::total_cmp);
+        let n = values.len();
+        if n == 0 {
+            return Stats {
+                count: 0,
+                min: None,
+                mean: None,
+                std: None,
+                max: None,
+                percentiles: BTreeMap::new(),
+                histogram: Vec::new(),
+            };
+        }
+        let mean = values.iter().sum::<f64>() / n as f64;
+        let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
+        let width = if bin_width.is_finite() && bin_width > 0.0 {
+            bin_width
+        } else {
+            1.0
+        };
+        let nbins = (values[n - 1] / width).floor().max(0.0) as usize + 1;
+        let mut counts = vec![0u64; nbins.min(100_000)];
+        for &v in values.iter() {
+            let j = ((v / width).max(0.0) as usize).min(counts.len() - 1);
+            counts[j] += 1;
+        }
+        Stats {
+            count: n as u64,
+            min: Some(values[0]),
+            mean: Some(mean),
+            std: Some(var.sqrt()),
+            max: Some(values[n - 1]),
+            percentiles: [5u32, 25, 50, 75, 95]
+                .into_iter()
+                .map(|p| (p.to_string(), percentile(values, p as f64)))
+                .collect(),
+            histogram: counts
+                .iter()
+                .enumerate()
+                .map(|(i, &count)| Bin {
+                    lo: i as f64 * width,
+                    hi: (i + 1) as f64 * width,
+                    count,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// The statistics of one part's surface points.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PartStats {
+    /// The part id (the level set's `part` grid).
+    pub part: i32,
+    /// Its name, if the model names its parts.
+    pub name: Option<String>,
+    /// Surface points of the part (measured and saturated).
+    pub surface_points: usize,
+    /// Saturated surface points of the part.
+    pub saturated_points: usize,
+    /// Their surface area, world units².
+    pub area: f64,
+    /// Area-weighted mean thickness over the measured points.
+    pub area_mean: Option<f64>,
+    /// The statistics of the measured points' thickness.
+    #[serde(flatten)]
+    pub stats: Stats,
+}
+
+/// Statistics of the surface points per part id: the part of a point is the `part` grid's
+/// value at its voxel (a band voxel, where the level set holds the part exactly); parts in
+/// id order, `names` giving their names. The histograms use `bin_width` (the report's).
+pub fn part_stats(
+    t: &Thickness,
+    part: &crate::grid::Grid<i32>,
+    names: &[(i32, &str)],
+    bin_width: f64,
+) -> Vec<PartStats> {
+    let mut acc = part.accessor();
+    let mut by: BTreeMap<i32, (Vec<f64>, usize, usize, f64, f64, f64)> = BTreeMap::new();
+    for sp in &t.surface {
+        let id = acc.get(glam::IVec3::from_array(sp.ijk));
+        let e = by.entry(id).or_default();
+        e.1 += 1;
+        e.3 += sp.area as f64;
+        if sp.saturated {
+            e.2 += 1;
+        } else {
+            e.0.push(sp.thickness as f64);
+            e.4 += sp.area as f64;
+            e.5 += sp.area as f64 * sp.thickness as f64;
+        }
+    }
+    by.into_iter()
+        .map(|(id, (mut v, points, sat, area, m_area, m_sum))| PartStats {
+            part: id,
+            name: names
+                .iter()
+                .find(|(k, _)| *k == id)
+                .map(|(_, n)| n.to_string()),
+            surface_points: points,
+            saturated_points: sat,
+            area,
+            area_mean: (m_area > 0.0).then(|| m_sum / m_area),
+            stats: Stats::of(&mut v, bin_width),
+        })
+        .collect()
+}
+
+/// One row of a thickness profile: the measured surface points whose angle is in
+/// `[lo, hi)` degrees.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ProfileRow {
+    /// Least angle of the row, degrees.
+    pub lo: f64,
+    /// Greatest angle (excluded), degrees.
+    pub hi: f64,
+    /// Measured surface points.
+    pub points: usize,
+    /// Their area, world units².
+    pub area: f64,
+    /// Area-weighted mean thickness.
+    pub mean: f64,
+    /// Least thickness.
+    pub min: f64,
+    /// 25th percentile.
+    pub p25: f64,
+    /// Median.
+    pub median: f64,
+    /// 75th percentile.
+    pub p75: f64,
+    /// Greatest thickness.
+    pub max: f64,
+}
+
+/// The thickness profile of the measured surface points against an angle (degrees) that
+/// `angle` gives for a point's world position (`None`: the point is left out), in rows of
+/// `step` degrees from the least angle's multiple of `step`; rows with no point are left out.
+pub fn profile(
+    t: &Thickness,
+    step: f64,
+    angle: impl Fn(glam::DVec3) -> Option<f64> + Sync,
+) -> Vec<ProfileRow> {
+    if !(step.is_finite() && step > 0.0) {
+        return Vec::new();
+    }
+    let h = t.voxel_size;
+    let o = t.transform.origin;
+    let tagged: Vec<(i64, f64, f64)> = t
+        .surface
+        .par_iter()
+        .filter(|sp| !sp.saturated)
+        .filter_map(|sp| {
+            let w = o + glam::IVec3::from_array(sp.ijk).as_dvec3() * h;
+            let a = angle(w)?;
+            a.is_finite()
+                .then(|| ((a / step).floor() as i64, sp.thickness as f64, sp.area as f64))
+        })
+        .collect();
+    let mut rows: BTreeMap<i64, Vec<(f64, f64)>> = BTreeMap::new();
+    for (k, v, a) in tagged {
+        rows.entry(k).or_default().push((v, a));
+    }
+    rows.into_iter()
+        .map(|(k, mut pts)| {
+            pts.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+            let vals: Vec<f64> = pts.iter().map(|p| p.0).collect();
+            let area: f64 = pts.iter().map(|p| p.1).sum();
+            let wsum: f64 = pts.iter().map(|p| p.0 * p.1).sum();
+            let mean = if area > 0.0 {
+                wsum / area
+            } else {
+                vals.iter().sum::<f64>() / vals.len() as f64
+            };
+            ProfileRow {
+                lo: k as f64 * step,
+                hi: (k + 1) as f64 * step,
+                points: vals.len(),
+                area,
+                mean,
+                min: vals[0],
+                p25: percentile(&vals, 25.0),
+                median: percentile(&vals, 50.0),
+                p75: percentile(&vals, 75.0),
+                max: vals[vals.len() - 1],
+            }
+        })
+        .collect()
 }

@@ -1,6 +1,7 @@
 //! The histogram plot of a thickness [`Report`]: bars of the measured interior voxels per
 //! thickness bin, axes with ticks and labels in world units, the `--min` threshold as a red
-//! line and the saturated count as a note. Drawn into an RGB buffer with a built-in 5×7
+//! line and the saturated count as a note; and the thickness profile of a [`ProfileRow`]
+//! table ([`draw_profile`]: the median against the angle, with the quartiles as a band). Drawn into an RGB buffer with a built-in 5×7
 //! bitmap font and written as PNG (atomically).
 
 use crate::color::{PngStyle, encode_rgb8_png};
@@ -8,7 +9,7 @@ use crate::render::text::glyph;
 use std::io;
 use std::path::Path;
 
-use crate::level_set::thickness::report::{Report, nice_step};
+use crate::level_set::thickness::report::{ProfileRow, Report, nice_step};
 
 /// Look of the plot.
 #[derive(Clone, Debug, PartialEq)]
@@ -297,6 +298,107 @@ pub fn draw_histogram(report: &Report, style: &HistogramStyle) -> Image {
         img.text(lx, top + 2 * s, &l, s, RED, false);
     }
     img
+}
+
+const BAND: Rgb = [190, 210, 235];
+
+/// Draws the thickness profile `rows` (angles in degrees): per row the interquartile range
+/// as a light band, the median as a dark line, the area-weighted mean as dots; axes in
+/// degrees and world units. `style.title` is the title line.
+pub fn draw_profile(rows: &[ProfileRow], style: &HistogramStyle) -> Image {
+    let (w, h) = (style.width.max(320), style.height.max(240));
+    let mut img = Image::new(w, h);
+    let s = if w >= 800 { 2 } else { 1 };
+    let (left, right, top, bottom) = (
+        28 * s + 60 * s,
+        w as i32 - 24 * s,
+        44 * s,
+        h as i32 - 40 * s,
+    );
+    img.text(left, 8 * s, &style.title, s, BLACK, false);
+    let pts: usize = rows.iter().map(|r| r.points).sum();
+    let summary = format!(
+        "{} SURFACE POINTS IN {} ROWS: MEDIAN (LINE), QUARTILES (BAND), MEAN (DOTS)",
+        pts,
+        rows.len()
+    );
+    img.text(left, 8 * s + 10 * s, &summary, s, BLACK, false);
+    let (x0v, x1v) = match (rows.first(), rows.last()) {
+        (Some(a), Some(b)) => (a.lo, b.hi),
+        _ => (0.0, 360.0),
+    };
+    let ymax_v = rows
+        .iter()
+        .map(|r| r.p75.max(r.mean))
+        .fold(0.0f64, f64::max)
+        .max(1e-12)
+        * 1.1;
+    let (ystep, yt) = ticks(ymax_v, 5);
+    let ymax = (ymax_v / ystep).ceil() * ystep;
+    let span = (x1v - x0v).max(1e-9);
+    let (xstep, _) = ticks(span, 8);
+    let px = |v: f64| left + (((v - x0v) / span) * (right - left) as f64).round() as i32;
+    let py = |c: f64| bottom - ((c / ymax) * (bottom - top) as f64).round() as i32;
+    for &t in &yt {
+        img.rect(left, py(t), right, py(t), GREY);
+    }
+    for r in rows {
+        img.rect(px(r.lo), py(r.p75), px(r.hi), py(r.p25), BAND);
+    }
+    // The median: a line through the rows' centres (a gap where a row is missing).
+    let mut prev: Option<(f64, i32, i32)> = None;
+    for r in rows {
+        let (x, y) = (px(0.5 * (r.lo + r.hi)), py(r.median));
+        if let Some((hi, xp, yp)) = prev
+            && (hi - r.lo).abs() < 1e-9
+        {
+            let n = (x - xp).abs().max((y - yp).abs()).max(1);
+            for k in 0..=n {
+                let xi = xp + (x - xp) * k / n;
+                let yi = yp + (y - yp) * k / n;
+                img.rect(xi, yi, xi + s - 1, yi + s - 1, BAR_EDGE);
+            }
+        }
+        prev = Some((r.hi, x, y));
+    }
+    for r in rows {
+        let (x, y) = (px(0.5 * (r.lo + r.hi)), py(r.mean));
+        img.rect(x - s, y - s, x + s, y + s, RED);
+    }
+    img.rect(left, top, left + s - 1, bottom, BLACK);
+    img.rect(left, bottom, right, bottom + s - 1, BLACK);
+    let mut t = (x0v / xstep).ceil() * xstep;
+    while t <= x1v + 1e-9 {
+        let x = px(t);
+        img.rect(x, bottom, x + s - 1, bottom + 4 * s, BLACK);
+        let l = label(t, xstep);
+        img.text(x - text_width(&l, s) / 2, bottom + 7 * s, &l, s, BLACK, false);
+        t += xstep;
+    }
+    for &t in &yt {
+        let y = py(t);
+        img.rect(left - 4 * s, y, left, y + s - 1, BLACK);
+        let l = label(t, ystep);
+        img.text(left - 6 * s - text_width(&l, s), y - 3 * s, &l, s, BLACK, false);
+    }
+    let xl = "GROWTH ANGLE THETA (DEGREES)";
+    img.text(
+        (left + right - text_width(xl, s)) / 2,
+        bottom + 20 * s,
+        xl,
+        s,
+        BLACK,
+        false,
+    );
+    let yl = "THICKNESS (WORLD UNITS)";
+    img.text(6 * s, (top + bottom + text_width(yl, s)) / 2, yl, s, BLACK, true);
+    img
+}
+
+/// Draws the profile `rows` and writes it to `path` as PNG, atomically.
+pub fn write_profile_png(path: &Path, rows: &[ProfileRow], style: &HistogramStyle) -> io::Result<()> {
+    let img = draw_profile(rows, style);
+    crate::file::write_atomic(path, |w| encode_png(&img, w))
 }
 
 /// Encodes `img` as a chart PNG ([`PngStyle::CHART`]) into `w`.

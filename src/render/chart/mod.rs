@@ -1,4 +1,4 @@
-//! Charts drawn with the renderer: the thickness histogram (`histogram`), the colour scale
+//! Charts drawn with the renderer: the thickness histogram and profile (`histogram`), the colour scale
 //! of thickness pictures ([`ColorScale`]: thin red through yellow and green to thick blue,
 //! saturated purple), the surface colours it gives a level set ([`surface_colors`]) and its
 //! legend ([`legend`]).
@@ -9,7 +9,8 @@ use glam::{IVec3, Vec3};
 use rayon::prelude::*;
 
 pub use histogram::{
-    HistogramStyle, Image as Plot, draw_histogram, encode_png, write_histogram_png,
+    HistogramStyle, Image as Plot, draw_histogram, draw_profile, encode_png, write_histogram_png,
+    write_profile_png,
 };
 
 use crate::grid::Grid;
