@@ -289,11 +289,9 @@ fn comparable(mut r: serde_json::Value) -> serde_json::Value {
 }
 
 #[test]
-fn thickness_of_a_model_takes_its_parameters_seed_and_blocks() {
-    // The hollow murex through the command line: `--param`/`--seed` reach the model (the
-    // hollow shell has fewer interior voxels than the solid one; another seed moves the
-    // bumps), blocks give the same .vdb bytes and report, and the report has the parts and
-    // the profile along θ.
+fn thickness_of_the_hollow_murex_by_blocks_with_parts_and_profile() {
+    // The hollow murex through the command line: blocks give the same .vdb bytes and report,
+    // and the report has the parts and the profile along θ.
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let base = ["murex", "--res", "96", "--param", "textures=false"];
@@ -334,22 +332,13 @@ fn thickness_of_a_model_takes_its_parameters_seed_and_blocks() {
     );
     assert_eq!(comparable(a.clone()), comparable(b));
 
-    let solid = cli_thickness(d, "solid", &with(&[]));
-    let seed2 = cli_thickness(d, "seed2", &with(&["--param", "wall=0.1", "--seed", "2"]));
-    let n = |r: &serde_json::Value| r["interior_voxels"].as_u64().unwrap();
-    assert!(n(&a) < n(&solid), "hollow {} vs solid {}", n(&a), n(&solid));
-    assert_ne!(n(&a), n(&seed2), "--seed 2 gives the same shell");
-    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_whorl"))
-        .args(["thickness", "murex", "--res", "32", "--param", "no_such_key=1"])
-        .output()
-        .unwrap();
-    assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("no_such_key"));
-
     // Parts: named, their points adding up to the surface's.
     let parts = a["parts"].as_array().unwrap();
     let names: Vec<&str> = parts.iter().filter_map(|p| p["name"].as_str()).collect();
-    assert!(names.contains(&"body") && names.contains(&"varix"), "{names:?}");
+    assert!(
+        names.contains(&"body") && names.contains(&"varix"),
+        "{names:?}"
+    );
     let pts: u64 = parts
         .iter()
         .map(|p| p["surface_points"].as_u64().unwrap())
@@ -372,7 +361,10 @@ fn thickness_of_a_model_takes_its_parameters_seed_and_blocks() {
     let mut in_rows = 0;
     for r in rows {
         let (lo, hi) = (r["lo"].as_f64().unwrap(), r["hi"].as_f64().unwrap());
-        assert!((hi - lo - 10.0).abs() < 1e-9 && lo >= 0.0 && hi <= end + 370.0, "{r}");
+        assert!(
+            (hi - lo - 10.0).abs() < 1e-9 && lo >= 0.0 && hi <= end + 370.0,
+            "{r}"
+        );
         in_rows += r["points"].as_u64().unwrap();
     }
     let sat_pts: u64 = parts
@@ -387,4 +379,39 @@ fn thickness_of_a_model_takes_its_parameters_seed_and_blocks() {
     );
     let png = std::fs::read(&prof).unwrap();
     assert!(png.starts_with(b"\x89PNG"));
+}
+
+#[test]
+fn thickness_of_a_model_takes_its_parameters_and_seed() {
+    // `--param`/`--seed` reach the model that `whorl thickness` samples: the hollow shell
+    // (`wall`) has fewer interior voxels than the solid one, another seed moves the bumps, a
+    // parameter the model does not have is an error naming it.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["murex", "--res", "48", "--param", "textures=false"];
+    let with = |extra: &[&str]| -> Vec<String> {
+        base.iter()
+            .chain(extra)
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+    };
+    let a = cli_thickness(d, "hollow", &with(&["--param", "wall=0.15"]));
+    let solid = cli_thickness(d, "solid", &with(&[]));
+    let seed2 = cli_thickness(d, "seed2", &with(&["--param", "wall=0.15", "--seed", "2"]));
+    let n = |r: &serde_json::Value| r["interior_voxels"].as_u64().unwrap();
+    assert!(n(&a) < n(&solid), "hollow {} vs solid {}", n(&a), n(&solid));
+    assert_ne!(n(&a), n(&seed2), "--seed 2 gives the same shell");
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_whorl"))
+        .args([
+            "thickness",
+            "murex",
+            "--res",
+            "32",
+            "--param",
+            "no_such_key=1",
+        ])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("no_such_key"));
 }

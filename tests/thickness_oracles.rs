@@ -102,6 +102,62 @@ fn cross_check_with_localthickness() {
     }
 }
 
+/// Runs tools/thickness_check.py `local` on the dense occupancy of `ls`: localthickness's
+/// mean thickness in voxels and its voxel count.
+fn localthickness_mean(ls: &LevelSet, dir: &std::path::Path) -> (f64, u64) {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tools/thickness_check.py");
+    let python = whorl_python();
+    let (occ, shape, _) = dense_occupancy(ls);
+    let path = dir.join("occ.raw");
+    std::fs::write(&path, &occ).unwrap();
+    let out = Command::new(&python)
+        .arg(script)
+        .arg("local")
+        .arg(&path)
+        .args(shape.map(|v| v.to_string()))
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run WHORL_PYTHON={python}: {e}"));
+    assert!(
+        out.status.success(),
+        "tools/thickness_check.py failed (does WHORL_PYTHON={python} have `localthickness`? tools/test installs it): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    (
+        v["mean_thickness"].as_f64().unwrap(),
+        v["voxels"].as_u64().unwrap(),
+    )
+}
+
+#[test]
+fn hollow_murex_against_localthickness() {
+    // The hollow murex (wall 0.15 model units, about 3 voxels at res 128; no textures) on the
+    // same voxels: the mean local thickness of localthickness and ours agree within a voxel
+    // (the shell holds thin walls and thick solid parts: the apex, the varices, the canal).
+    use whorl::models::murex::{self, MurexParams};
+    let mut p = MurexParams::default();
+    p.set_assignment("textures=false").unwrap();
+    p.set_assignment("wall=0.15").unwrap();
+    let spec = whorl::ModelSpec::node("murex", murex::murex(&p, 1).unwrap());
+    let ls = whorl::build(&spec, &whorl::BuildOptions::at_resolution(128).band(3.0))
+        .unwrap()
+        .into_level_set();
+    let t = measure(&ls);
+    let (ours, n) = mean_voxels(&t);
+    let dir = tempfile::tempdir().unwrap();
+    let (theirs, m) = localthickness_mean(&ls, dir.path());
+    assert_eq!(m, n, "the same voxels");
+    println!(
+        "hollow murex res 128 (h {:.4}): mean thickness ours {ours:.3} voxels, localthickness {theirs:.3} ({:+.3})",
+        t.voxel_size,
+        theirs - ours
+    );
+    assert!(
+        (theirs - ours).abs() <= 1.0,
+        "ours {ours:.3}, localthickness {theirs:.3}"
+    );
+}
+
 /// The level set of the grid "surface" of a `.vdb` file (OpenVDB's own writer), by the
 /// library's reader.
 fn read_vdb_level_set(path: &std::path::Path) -> LevelSet {
@@ -130,6 +186,16 @@ fn a_shell_written_by_openvdb() {
     // Library level: the same acceptance as the sampled shells.
     let ls = read_vdb_level_set(&vdb);
     let t = measure(&ls);
+    // By blocks of 32 voxels (the shell spans about 90: dozens of blocks, each with its
+    // halo): the same measurement bit for bit.
+    let blocked = whorl::level_set::thickness::thickness_blocks(
+        &ls,
+        &whorl::level_set::thickness::ThicknessOptions::default(),
+        32,
+        &whorl::progress::NoProgress,
+    )
+    .unwrap();
+    thickness_util::assert_same_thickness(&t, &blocked, "the OpenVDB shell by blocks of 32");
     let (frac, n, mean) = within(&t, r2 - r1, 0.5, |_| true);
     println!(
         "OpenVDB shell: h {h}, t = {:.1} voxels, {n} wall voxels, {:.2} % within 0.5 voxel, mean {:+.3} voxel",

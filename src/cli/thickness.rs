@@ -20,8 +20,7 @@ use whorl::level_set::thickness::{
     thickness_blocks, thickness_with, thickness_within,
 };
 use whorl::render::chart::{
-    ColorScale, HistogramStyle, legend, lin, surface_colors, write_histogram_png,
-    write_profile_png,
+    ColorScale, HistogramStyle, legend, lin, surface_colors, write_histogram_png, write_profile_png,
 };
 
 use super::args::ModelArgs;
@@ -245,7 +244,10 @@ fn measure(a: &Args) -> Result<()> {
     if let Some(p) = &a.profile {
         super::ensure_parent(p)?;
         let style = HistogramStyle {
-            title: format!("THICKNESS ALONG THE GROWTH ANGLE: {}", display_name(&a.input)),
+            title: format!(
+                "THICKNESS ALONG THE GROWTH ANGLE: {}",
+                display_name(&a.input)
+            ),
             ..HistogramStyle::default()
         };
         write_profile_png(p, &rep.profile, &style)

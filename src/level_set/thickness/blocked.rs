@@ -85,7 +85,10 @@ pub fn thickness_within(
     let counts = CellCounts::of(ls);
     let MemoryEstimate { fixed, untiled } = counts.estimate(ls);
     if fixed + untiled <= max_memory {
-        return Ok((super::thickness_with(ls, opts, progress)?, Blocking::Untiled));
+        return Ok((
+            super::thickness_with(ls, opts, progress)?,
+            Blocking::Untiled,
+        ));
     }
     let avail = max_memory.saturating_sub(fixed);
     let reach = Reach::of(ls, opts, progress);

@@ -177,10 +177,11 @@ pub fn report(t: &Thickness, opts: &ReportOptions) -> Report {
             r
         })
         .collect();
-    let (n, lo, hi, s1, s2) = partial.into_iter().fold(
-        (0, f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0),
-        |a, b| (a.0 + b.0, a.1.min(b.1), a.2.max(b.2), a.3 + b.3, a.4 + b.4),
-    );
+    let (n, lo, hi, s1, s2) = partial
+        .into_iter()
+        .fold((0, f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0), |a, b| {
+            (a.0 + b.0, a.1.min(b.1), a.2.max(b.2), a.3 + b.3, a.4 + b.4)
+        });
     let have = n > 0;
     let mean = have.then(|| s1 / n as f64);
     let std = mean.map(|m| (s2 / n as f64 - m * m).max(0.0).sqrt());
@@ -526,18 +527,20 @@ pub fn part_stats(
         }
     }
     by.into_iter()
-        .map(|(id, (mut v, points, sat, area, m_area, m_sum))| PartStats {
-            part: id,
-            name: names
-                .iter()
-                .find(|(k, _)| *k == id)
-                .map(|(_, n)| n.to_string()),
-            surface_points: points,
-            saturated_points: sat,
-            area,
-            area_mean: (m_area > 0.0).then(|| m_sum / m_area),
-            stats: Stats::of(&mut v, bin_width),
-        })
+        .map(
+            |(id, (mut v, points, sat, area, m_area, m_sum))| PartStats {
+                part: id,
+                name: names
+                    .iter()
+                    .find(|(k, _)| *k == id)
+                    .map(|(_, n)| n.to_string()),
+                surface_points: points,
+                saturated_points: sat,
+                area,
+                area_mean: (m_area > 0.0).then(|| m_sum / m_area),
+                stats: Stats::of(&mut v, bin_width),
+            },
+        )
         .collect()
 }
 
@@ -587,8 +590,13 @@ pub fn profile(
         .filter_map(|sp| {
             let w = o + glam::IVec3::from_array(sp.ijk).as_dvec3() * h;
             let a = angle(w)?;
-            a.is_finite()
-                .then(|| ((a / step).floor() as i64, sp.thickness as f64, sp.area as f64))
+            a.is_finite().then(|| {
+                (
+                    (a / step).floor() as i64,
+                    sp.thickness as f64,
+                    sp.area as f64,
+                )
+            })
         })
         .collect();
     let mut rows: BTreeMap<i64, Vec<(f64, f64)>> = BTreeMap::new();

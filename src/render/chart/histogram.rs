@@ -372,14 +372,28 @@ pub fn draw_profile(rows: &[ProfileRow], style: &HistogramStyle) -> Image {
         let x = px(t);
         img.rect(x, bottom, x + s - 1, bottom + 4 * s, BLACK);
         let l = label(t, xstep);
-        img.text(x - text_width(&l, s) / 2, bottom + 7 * s, &l, s, BLACK, false);
+        img.text(
+            x - text_width(&l, s) / 2,
+            bottom + 7 * s,
+            &l,
+            s,
+            BLACK,
+            false,
+        );
         t += xstep;
     }
     for &t in &yt {
         let y = py(t);
         img.rect(left - 4 * s, y, left, y + s - 1, BLACK);
         let l = label(t, ystep);
-        img.text(left - 6 * s - text_width(&l, s), y - 3 * s, &l, s, BLACK, false);
+        img.text(
+            left - 6 * s - text_width(&l, s),
+            y - 3 * s,
+            &l,
+            s,
+            BLACK,
+            false,
+        );
     }
     let xl = "GROWTH ANGLE THETA (DEGREES)";
     img.text(
@@ -391,12 +405,23 @@ pub fn draw_profile(rows: &[ProfileRow], style: &HistogramStyle) -> Image {
         false,
     );
     let yl = "THICKNESS (WORLD UNITS)";
-    img.text(6 * s, (top + bottom + text_width(yl, s)) / 2, yl, s, BLACK, true);
+    img.text(
+        6 * s,
+        (top + bottom + text_width(yl, s)) / 2,
+        yl,
+        s,
+        BLACK,
+        true,
+    );
     img
 }
 
 /// Draws the profile `rows` and writes it to `path` as PNG, atomically.
-pub fn write_profile_png(path: &Path, rows: &[ProfileRow], style: &HistogramStyle) -> io::Result<()> {
+pub fn write_profile_png(
+    path: &Path,
+    rows: &[ProfileRow],
+    style: &HistogramStyle,
+) -> io::Result<()> {
     let img = draw_profile(rows, style);
     crate::file::write_atomic(path, |w| encode_png(&img, w))
 }
