@@ -15,7 +15,7 @@
 //! covers the leaf-by-leaf reach test that chooses which inside tiles are split (`interior`).
 //!
 //! Without a limit, R is local: a first pass marches the interior distance alone, block by
-//! block of [`GRAIN`] voxels, each with a halo that doubles until the block's largest
+//! block of [`GRAIN`] voxels (several blocks at a time), each with a halo that doubles until the block's largest
 //! distance is well inside it, and keeps each grain block's largest distance. A block's halo
 //! is then grown until it covers 2R + slack + 5 + margin for the largest R of every grain
 //! block it meets (a ball reaching the block comes from within its radius of it), so thin
@@ -149,7 +149,7 @@ pub fn thickness_blocks(
 
 /// Edge (voxels) of the blocks of the first pass, whose largest distances give every block's
 /// halo.
-pub const GRAIN: i32 = 64;
+pub const GRAIN: i32 = 128;
 
 /// The largest interior distance (voxels) per block of [`GRAIN`] voxels (from the first
 /// pass), or one bound everywhere (the march limit).
@@ -163,13 +163,18 @@ impl Reach {
         if opts.max_thickness.is_some() {
             return Reach::Limit(limit_of(ls, opts) + 2.0);
         }
+        // The grain blocks in parallel (each march is serial; a few small blocks at a time).
         let list = blocks(ls, GRAIN);
         progress.start("thickness: largest distance", list.len() as u64);
-        let mut map = HashMap::with_capacity(list.len());
-        for lo in list {
-            map.insert(lo.to_array(), block_max_distance(ls, lo, GRAIN));
-            progress.inc(1);
-        }
+        let map = list
+            .par_iter()
+            .with_max_len(1)
+            .map(|&lo| {
+                let r = block_max_distance(ls, lo, GRAIN);
+                progress.inc(1);
+                (lo.to_array(), r)
+            })
+            .collect();
         progress.finish();
         Reach::Grain(map)
     }
@@ -381,6 +386,8 @@ fn region(lo: IVec3, edge: i32, halo: i32) -> Region {
 /// and its counts.
 #[derive(Default)]
 struct BlockOut {
+    /// Boxed as the grid keeps them (inserted without a copy).
+    #[allow(clippy::vec_box)]
     leaves: Vec<Box<Leaf<f32>>>,
     surface: Vec<(IVec3, Vec<SurfacePoint>)>,
     frozen: u64,
@@ -508,6 +515,14 @@ fn block_max_distance(ls: &LevelSet, lo: IVec3, edge: i32) -> f32 {
     }
 }
 
+/// One leaf of a block: its thickness leaf, its surface points, its frozen and marched counts.
+struct LeafOut {
+    leaf: Box<Leaf<f32>>,
+    surface: (IVec3, Vec<SurfacePoint>),
+    frozen: u64,
+    marched: u64,
+}
+
 /// Measures the block at `lo` (see the module doc) and keeps its own leaves.
 fn measure_block(
     ls: &LevelSet,
@@ -559,7 +574,7 @@ fn measure_block(
         .filter(|&&k| own.contains(dist.leaf(k / LEAF_SIZE).origin()))
         .count() as u64;
     let surface = ls.surface();
-    let parts: Vec<(Box<Leaf<f32>>, (IVec3, Vec<SurfacePoint>), u64, u64)> = own_leaves
+    let parts: Vec<LeafOut> = own_leaves
         .par_iter()
         .map_init(
             || surface.accessor(),
@@ -586,12 +601,12 @@ fn measure_block(
                         marched += 1;
                     }
                 }
-                (
-                    Box::new(Leaf::from_parts(o, vals, mask)),
-                    (o, pts),
+                LeafOut {
+                    leaf: Box::new(Leaf::from_parts(o, vals, mask)),
+                    surface: (o, pts),
                     frozen,
                     marched,
-                )
+                }
             },
         )
         .collect();
@@ -605,13 +620,13 @@ fn measure_block(
         t_paint,
         ..BlockOut::default()
     };
-    for (leaf, pts, frozen, marched) in parts {
-        out.leaves.push(leaf);
-        if !pts.1.is_empty() {
-            out.surface.push(pts);
+    for p in parts {
+        out.leaves.push(p.leaf);
+        if !p.surface.1.is_empty() {
+            out.surface.push(p.surface);
         }
-        out.frozen += frozen;
-        out.marched += marched;
+        out.frozen += p.frozen;
+        out.marched += p.marched;
     }
     out.t_surface = t3.elapsed().as_secs_f64();
     out

@@ -57,7 +57,7 @@ use crate::grid::{Accessor, Grid, LEAF_SIZE, TileLevel};
 use crate::level_set::LevelSet;
 
 pub use blocked::{
-    BYTES_PER_DOMAIN_VOXEL, Blocking, HALO_MARGIN, MemoryEstimate, memory_estimate,
+    BYTES_PER_DOMAIN_VOXEL, Blocking, GRAIN, HALO_MARGIN, MemoryEstimate, memory_estimate,
     thickness_blocks, thickness_within,
 };
 pub use report::{

@@ -512,35 +512,43 @@ pub fn part_stats(
     bin_width: f64,
 ) -> Vec<PartStats> {
     let mut acc = part.accessor();
-    let mut by: BTreeMap<i32, (Vec<f64>, usize, usize, f64, f64, f64)> = BTreeMap::new();
+    /// Per part: measured values, points, saturated points, area, measured area, Σ area·τ.
+    #[derive(Default)]
+    struct Acc {
+        values: Vec<f64>,
+        points: usize,
+        sat: usize,
+        area: f64,
+        m_area: f64,
+        m_sum: f64,
+    }
+    let mut by: BTreeMap<i32, Acc> = BTreeMap::new();
     for sp in &t.surface {
         let id = acc.get(glam::IVec3::from_array(sp.ijk));
         let e = by.entry(id).or_default();
-        e.1 += 1;
-        e.3 += sp.area as f64;
+        e.points += 1;
+        e.area += sp.area as f64;
         if sp.saturated {
-            e.2 += 1;
+            e.sat += 1;
         } else {
-            e.0.push(sp.thickness as f64);
-            e.4 += sp.area as f64;
-            e.5 += sp.area as f64 * sp.thickness as f64;
+            e.values.push(sp.thickness as f64);
+            e.m_area += sp.area as f64;
+            e.m_sum += sp.area as f64 * sp.thickness as f64;
         }
     }
     by.into_iter()
-        .map(
-            |(id, (mut v, points, sat, area, m_area, m_sum))| PartStats {
-                part: id,
-                name: names
-                    .iter()
-                    .find(|(k, _)| *k == id)
-                    .map(|(_, n)| n.to_string()),
-                surface_points: points,
-                saturated_points: sat,
-                area,
-                area_mean: (m_area > 0.0).then(|| m_sum / m_area),
-                stats: Stats::of(&mut v, bin_width),
-            },
-        )
+        .map(|(id, mut a)| PartStats {
+            part: id,
+            name: names
+                .iter()
+                .find(|(k, _)| *k == id)
+                .map(|(_, n)| n.to_string()),
+            surface_points: a.points,
+            saturated_points: a.sat,
+            area: a.area,
+            area_mean: (a.m_area > 0.0).then(|| a.m_sum / a.m_area),
+            stats: Stats::of(&mut a.values, bin_width),
+        })
         .collect()
 }
 

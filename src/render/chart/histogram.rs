@@ -318,7 +318,7 @@ pub fn draw_profile(rows: &[ProfileRow], style: &HistogramStyle) -> Image {
     img.text(left, 8 * s, &style.title, s, BLACK, false);
     let pts: usize = rows.iter().map(|r| r.points).sum();
     let summary = format!(
-        "{} SURFACE POINTS IN {} ROWS: MEDIAN (LINE), QUARTILES (BAND), MEAN (DOTS)",
+        "{} POINTS, {} ROWS: MEDIAN LINE, QUARTILE BAND, MEAN DOTS",
         pts,
         rows.len()
     );
