@@ -59,8 +59,6 @@ fn mean_voxels(t: &Thickness) -> (f64, u64) {
 #[test]
 fn cross_check_with_localthickness() {
     let dir = tempfile::tempdir().unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tools/thickness_check.py");
-    let python = whorl_python();
     for (name, tree, res) in [
         ("shell", shell(1.0, 0.7), 64u32),
         ("thin spot", eccentric(1.0, 0.7, 0.15), 64),
@@ -73,24 +71,8 @@ fn cross_check_with_localthickness() {
         let ls = level_set(&tree, res);
         let t = measure(&ls);
         let (ours, n) = mean_voxels(&t);
-        let (occ, shape, _) = dense_occupancy(&ls);
-        let path = dir.path().join("occ.raw");
-        std::fs::write(&path, &occ).unwrap();
-        let out = Command::new(&python)
-            .arg(script)
-            .arg("local")
-            .arg(&path)
-            .args(shape.map(|v| v.to_string()))
-            .output()
-            .unwrap_or_else(|e| panic!("cannot run WHORL_PYTHON={python}: {e}"));
-        assert!(
-            out.status.success(),
-            "tools/thickness_check.py failed (does WHORL_PYTHON={python} have `localthickness`? tools/test installs it): {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let theirs = v["mean_thickness"].as_f64().unwrap();
-        assert_eq!(v["voxels"].as_u64().unwrap(), n, "{name}: the same voxels");
+        let (theirs, m) = localthickness_mean(&ls, dir.path());
+        assert_eq!(m, n, "{name}: the same voxels");
         println!(
             "{name} res {res}: mean thickness ours {ours:.3} voxels, localthickness {theirs:.3} ({:+.3})",
             theirs - ours

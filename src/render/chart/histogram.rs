@@ -125,6 +125,48 @@ impl Image {
     }
 }
 
+impl Image {
+    /// The y ticks (`ys`: pixel row and label) left of the plot box `[left, right, top,
+    /// bottom]`, and the x and y axis titles `titles`.
+    fn y_axis_and_labels(
+        &mut self,
+        plot: [i32; 4],
+        s: i32,
+        ys: &[(i32, String)],
+        titles: [&str; 2],
+    ) {
+        let [left, right, top, bottom] = plot;
+        for (y, l) in ys {
+            self.rect(left - 4 * s, *y, left, y + s - 1, BLACK);
+            self.text(
+                left - 6 * s - text_width(l, s),
+                y - 3 * s,
+                l,
+                s,
+                BLACK,
+                false,
+            );
+        }
+        let [xl, yl] = titles;
+        self.text(
+            (left + right - text_width(xl, s)) / 2,
+            bottom + 20 * s,
+            xl,
+            s,
+            BLACK,
+            false,
+        );
+        self.text(
+            6 * s,
+            (top + bottom + text_width(yl, s)) / 2,
+            yl,
+            s,
+            BLACK,
+            true,
+        );
+    }
+}
+
 /// Width in pixels of `s` at `scale`.
 fn text_width(s: &str, scale: i32) -> i32 {
     s.chars().count() as i32 * 6 * scale - scale
@@ -248,36 +290,12 @@ pub fn draw_histogram(report: &Report, style: &HistogramStyle) -> Image {
             false,
         );
     }
-    for &t in &yt {
-        let y = py(t);
-        img.rect(left - 4 * s, y, left, y + s - 1, BLACK);
-        let l = label(t, ystep);
-        img.text(
-            left - 6 * s - text_width(&l, s),
-            y - 3 * s,
-            &l,
-            s,
-            BLACK,
-            false,
-        );
-    }
-    let xl = "THICKNESS (WORLD UNITS)";
-    img.text(
-        (left + right - text_width(xl, s)) / 2,
-        bottom + 20 * s,
-        xl,
+    let ys: Vec<(i32, String)> = yt.iter().map(|&t| (py(t), label(t, ystep))).collect();
+    img.y_axis_and_labels(
+        [left, right, top, bottom],
         s,
-        BLACK,
-        false,
-    );
-    let yl = "VOXELS";
-    img.text(
-        6 * s,
-        (top + bottom + text_width(yl, s)) / 2,
-        yl,
-        s,
-        BLACK,
-        true,
+        &ys,
+        ["THICKNESS (WORLD UNITS)", "VOXELS"],
     );
 
     // The minimum thickness.
@@ -382,36 +400,12 @@ pub fn draw_profile(rows: &[ProfileRow], style: &HistogramStyle) -> Image {
         );
         t += xstep;
     }
-    for &t in &yt {
-        let y = py(t);
-        img.rect(left - 4 * s, y, left, y + s - 1, BLACK);
-        let l = label(t, ystep);
-        img.text(
-            left - 6 * s - text_width(&l, s),
-            y - 3 * s,
-            &l,
-            s,
-            BLACK,
-            false,
-        );
-    }
-    let xl = "GROWTH ANGLE THETA (DEGREES)";
-    img.text(
-        (left + right - text_width(xl, s)) / 2,
-        bottom + 20 * s,
-        xl,
+    let ys: Vec<(i32, String)> = yt.iter().map(|&t| (py(t), label(t, ystep))).collect();
+    img.y_axis_and_labels(
+        [left, right, top, bottom],
         s,
-        BLACK,
-        false,
-    );
-    let yl = "THICKNESS (WORLD UNITS)";
-    img.text(
-        6 * s,
-        (top + bottom + text_width(yl, s)) / 2,
-        yl,
-        s,
-        BLACK,
-        true,
+        &ys,
+        ["GROWTH ANGLE THETA (DEGREES)", "THICKNESS (WORLD UNITS)"],
     );
     img
 }
