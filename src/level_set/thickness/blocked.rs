@@ -55,8 +55,8 @@ const FIRST_HALO: i32 = 32;
 const FIRST_PASS_SLACK: f32 = 8.0;
 
 /// Working bytes per voxel of a block's interior domain at the peak of the measurement
-/// (distance grid, march values and states, painted thickness and flags, balls), measured
-/// on the hollow murex (docs/thickness.md).
+/// (distance grid, march values and states, painted thickness and flags, balls): a rounded-up
+/// estimate; the hollow murex at res 1024 peaked at about 18 (docs/thickness.md).
 pub const BYTES_PER_DOMAIN_VOXEL: u64 = 24;
 
 /// Bytes of one leaf of the finished thickness grid.
