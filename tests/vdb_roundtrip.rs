@@ -699,3 +699,53 @@ fn a_level_set_keeps_its_transform_through_a_file_and_into_its_mesh() {
         }
     }
 }
+
+/// What a read gave, comparable across runs: the grids written back (zip), or the error.
+fn read_outcome(data: &[u8]) -> Result<Vec<u8>, String> {
+    match vdb::read_bytes(data) {
+        Ok(file) => Ok(bytes_of(&file.grids, &WriteOptions::default())),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+#[test]
+fn reading_is_the_same_on_one_thread_and_many() {
+    // Grids are read in parallel (and the leaves of each) when the file has several: the
+    // grids and the first error must be those of reading one thing after the other. The
+    // sphere has more leaves per grid than the reader decodes serially.
+    let ls = level_set("sphere", 40);
+    assert!(ls.surface().leaf_count() > 64);
+    let grids = vdb::level_set_grids(&ls, &fog());
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let mut rng = Rng(0x0123_4567_89ab_cdef);
+    for o in [
+        opts(Compression::Zip, false),
+        opts(Compression::Blosc, true),
+    ] {
+        let base = bytes_of(&grids, &o);
+        let n = base.len();
+        let mut cases: Vec<Vec<u8>> = vec![base.clone()];
+        cases.extend((0..40).map(|_| base[..rng.below(n)].to_vec()));
+        for _ in 0..160 {
+            let mut d = base.clone();
+            let i = rng.below(n);
+            d[i] ^= 1 << rng.below(8);
+            cases.push(d);
+        }
+        for (k, d) in cases.iter().enumerate() {
+            let a = one.install(|| read_outcome(d));
+            let b = two.install(|| read_outcome(d));
+            if k == 0 {
+                assert!(a.is_ok(), "{a:?}");
+            }
+            assert_eq!(a, b, "case {k} of {:?}", o.compression);
+        }
+    }
+}

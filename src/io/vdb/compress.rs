@@ -11,7 +11,8 @@
 
 use std::io::{self, Write};
 
-use flate2::{Compress, Decompress, FlushCompress, FlushDecompress, Status};
+use flate2::{Compress, FlushCompress, Status};
+use zlib_rs::{Inflate, InflateFlush};
 
 use super::cursor::Cursor;
 use super::{COMPRESS_BLOSC, COMPRESS_ZIP, VdbError};
@@ -23,9 +24,10 @@ pub(crate) struct Scratch {
     pub(crate) raw: Vec<u8>,
     /// Blosc's shuffle buffer.
     pub(crate) shuffle: Vec<u8>,
-    /// The zlib decoder, made at the first zlib stream (its state is costly to create for
-    /// every block).
-    inflate: Option<Box<Decompress>>,
+    /// The zlib decoder (zlib-rs: its table building is several times faster than
+    /// miniz_oxide's, and a leaf's stream is short enough for that to be most of the cost),
+    /// made at the first zlib stream (its state is costly to create for every block).
+    inflate: Option<Box<Inflate>>,
 }
 
 /// The zlib level. Level-set and fog values are mostly incompressible mantissa bits: level 1
@@ -239,7 +241,7 @@ pub(crate) fn read_block<'b, 'a: 'b>(
     } = scratch;
     raw.clear();
     raw.resize(n, 0);
-    let inflate = inflate.get_or_insert_with(|| Box::new(Decompress::new(true)));
+    let inflate = inflate.get_or_insert_with(|| Box::new(Inflate::new(true, 15)));
     let result = if blosc {
         blosc_decompress(src, raw, shuffle, inflate)
     } else {
@@ -256,15 +258,15 @@ pub(crate) fn skip_block(c: &mut Cursor<'_>, n: usize, flags: u32) -> Result<(),
 }
 
 /// Inflates a zlib stream into exactly `out.len()` bytes.
-fn zlib_decompress(src: &[u8], out: &mut [u8], d: &mut Decompress) -> Result<(), String> {
+fn zlib_decompress(src: &[u8], out: &mut [u8], d: &mut Inflate) -> Result<(), String> {
     d.reset(true);
     let status = d
-        .decompress(src, out, FlushDecompress::Finish)
-        .map_err(|e| format!("the zlib stream is corrupt ({e})"))?;
+        .decompress(src, out, InflateFlush::Finish)
+        .map_err(|e| format!("the zlib stream is corrupt ({})", e.as_str()))?;
     let got = d.total_out() as usize;
     match status {
-        Status::StreamEnd if got == out.len() => Ok(()),
-        Status::StreamEnd => Err(format!(
+        zlib_rs::Status::StreamEnd if got == out.len() => Ok(()),
+        zlib_rs::Status::StreamEnd => Err(format!(
             "the zlib stream holds {got} bytes where {} are expected",
             out.len()
         )),
@@ -288,7 +290,7 @@ fn blosc_decompress(
     src: &[u8],
     out: &mut [u8],
     tmp: &mut Vec<u8>,
-    inflate: &mut Decompress,
+    inflate: &mut Inflate,
 ) -> Result<(), String> {
     if src.len() < BLOSC_HEADER {
         return Err(format!(
@@ -401,7 +403,7 @@ fn decode_block(
     out: &mut [u8],
     streams: usize,
     codec: u8,
-    inflate: &mut Decompress,
+    inflate: &mut Inflate,
 ) -> Result<(), String> {
     let bsize = out.len();
     if bsize % streams != 0 {

@@ -20,8 +20,8 @@ use super::{
 };
 use crate::grid::coord::{internal16_slot_to_local, internal32_slot_to_local};
 use crate::grid::{
-    Grid, INTERNAL16_SIZE, INTERNAL32_DIM, INTERNAL32_SIZE, Internal16Mask, Internal32Mask,
-    LEAF_SIZE, LeafMask, Mask, TileLevel,
+    Grid, INTERNAL16_SIZE, INTERNAL32_DIM, INTERNAL32_SIZE, Internal16Mask, Internal32Mask, Leaf,
+    LeafMask, Mask, TileLevel,
 };
 
 /// Reads the `.vdb` file at `path`.
@@ -73,6 +73,10 @@ pub fn read_bytes(data: &[u8]) -> Result<VdbFile, VdbError> {
         skipped: Vec::new(),
     };
     let mut by_unique: HashMap<String, usize> = HashMap::new();
+    if has_offsets && count > 1 && rayon::current_num_threads() > 1 {
+        read_grids_parallel(&mut c, count as usize, &mut file, &mut by_unique)?;
+        return Ok(file);
+    }
     let mut scratch = Scratch::default();
     for _ in 0..count {
         read_grid(&mut c, has_offsets, &mut file, &mut by_unique, &mut scratch)?;
@@ -88,14 +92,23 @@ enum ValueKind {
     Int,
 }
 
-/// One grid: descriptor, then (at the grid offset) its data.
-fn read_grid(
-    c: &mut Cursor<'_>,
-    has_offsets: bool,
-    file: &mut VdbFile,
-    by_unique: &mut HashMap<String, usize>,
-    scratch: &mut Scratch,
-) -> Result<(), VdbError> {
+/// A grid's descriptor: its names, type and (with grid offsets) where its data lies.
+struct Descriptor {
+    desc_at: usize,
+    unique_name: String,
+    name: String,
+    type_name: String,
+    instance_parent: String,
+    grid_pos: i64,
+    block_pos: i64,
+    end_pos: i64,
+    /// `None`: a type the reader skips (only with grid offsets).
+    kind: Option<ValueKind>,
+}
+
+/// Reads a grid descriptor, leaving `c` just after it. A type the reader does not load is an
+/// error without grid offsets (it could not be skipped).
+fn read_descriptor(c: &mut Cursor<'_>, has_offsets: bool) -> Result<Descriptor, VdbError> {
     let desc_at = c.pos();
     let unique_name = c.string("a grid name")?;
     let name = unique_name.split('\x1e').next().unwrap_or("").to_string();
@@ -131,38 +144,64 @@ fn read_grid(
         "Tree_int32_5_4_3" => Some(ValueKind::Int),
         _ => None,
     };
-    let Some(kind) = kind else {
-        if has_offsets {
-            c.seek(end_pos as u64, "the grid end offset")?;
-            file.skipped.push(SkippedGrid {
-                unique_name,
-                type_name,
-            });
-            return Ok(());
-        }
+    if kind.is_none() && !has_offsets {
         return Err(c
             .unsupported_at(
                 type_at,
                 format!("the grid type \"{}\"", type_name.escape_debug()),
             )
             .in_grid(&name));
-    };
-    if has_offsets {
-        c.seek(grid_pos as u64, "the grid offset")?;
     }
+    Ok(Descriptor {
+        desc_at,
+        unique_name,
+        name,
+        type_name,
+        instance_parent,
+        grid_pos,
+        block_pos,
+        end_pos,
+        kind,
+    })
+}
+
+/// What a grid's data holds, before its instance parent (if any) is looked up.
+struct Body {
+    data_at: usize,
+    flags: u32,
+    half: bool,
+    class: GridClass,
+    transform: VdbTransform,
+    metadata: Vec<(String, MetaValue)>,
+    /// The tree; `None` for an instanced grid (it has none of its own).
+    data: Option<GridData>,
+    /// Where the grid's data ends.
+    end: usize,
+}
+
+/// Reads the data of the grid `d` (of a type the reader loads) from `c`, which is at its
+/// start: compression flags, metadata, transform and, unless instanced, the tree.
+fn read_body(
+    c: &mut Cursor<'_>,
+    d: &Descriptor,
+    kind: ValueKind,
+    has_offsets: bool,
+    scratch: &mut Scratch,
+) -> Result<Body, VdbError> {
+    let name = &d.name;
     let data_at = c.pos();
     let flags = c
         .u32("the compression flags")
-        .map_err(|e| e.in_grid(&name))?;
+        .map_err(|e| e.in_grid(name))?;
     if flags & !(COMPRESS_ZIP | COMPRESS_ACTIVE_MASK | COMPRESS_BLOSC) != 0 {
         return Err(c
             .malformed_at(
                 data_at,
                 format!("compression flags {flags:#x} (only 0x1, 0x2 and 0x4 are defined)"),
             )
-            .in_grid(&name));
+            .in_grid(name));
     }
-    let metadata = read_meta_map(c).map_err(|e| e.in_grid(&name))?;
+    let metadata = read_meta_map(c).map_err(|e| e.in_grid(name))?;
     let meta = |k: &str| metadata.iter().rev().find(|(n, _)| n == k).map(|(_, v)| v);
     // OpenVDB reads the precision from this metadata, not from the type name.
     let half = meta("is_saved_as_half_float")
@@ -171,69 +210,178 @@ fn read_grid(
     let class = meta("class")
         .and_then(MetaValue::as_str)
         .map_or(GridClass::Unknown, GridClass::from_name);
-    let transform = VdbTransform::read(c).map_err(|e| e.in_grid(&name))?;
-    let data = if instance_parent.is_empty() {
-        match kind {
+    let transform = VdbTransform::read(c).map_err(|e| e.in_grid(name))?;
+    let block_pos = d.block_pos;
+    let data = if d.instance_parent.is_empty() {
+        Some(match kind {
             ValueKind::Float => GridData::Float(
                 read_tree::<f32>(c, flags, half, has_offsets, block_pos, scratch)
-                    .map_err(|e| e.in_grid(&name))?,
+                    .map_err(|e| e.in_grid(name))?,
             ),
             ValueKind::Vec3 => GridData::Vec3(
                 read_tree::<[f32; 3]>(c, flags, half, has_offsets, block_pos, scratch)
-                    .map_err(|e| e.in_grid(&name))?,
+                    .map_err(|e| e.in_grid(name))?,
             ),
             ValueKind::Int => GridData::Int(
                 read_tree::<i32>(c, flags, half, has_offsets, block_pos, scratch)
-                    .map_err(|e| e.in_grid(&name))?,
+                    .map_err(|e| e.in_grid(name))?,
             ),
-        }
+        })
     } else {
-        let parent = by_unique.get(&instance_parent).map(|&i| &file.grids[i]);
-        match parent {
-            Some(p) if p.data.value_type() == data_kind_name(kind) => p.data.clone(),
-            _ => {
-                return Err(c
-                    .malformed_at(
-                        desc_at,
-                        format!(
-                            "the instance parent \"{}\" is not an earlier grid of the same type",
-                            instance_parent.escape_debug()
-                        ),
-                    )
-                    .in_grid(&name));
+        None
+    };
+    Ok(Body {
+        data_at,
+        flags,
+        half,
+        class,
+        transform,
+        metadata,
+        data,
+        end: c.pos(),
+    })
+}
+
+/// Adds a grid read to `file`: looks up its instance parent among the earlier grids and
+/// checks that its data ends where its descriptor says.
+fn add_grid(
+    c: &Cursor<'_>,
+    d: Descriptor,
+    kind: ValueKind,
+    body: Body,
+    has_offsets: bool,
+    file: &mut VdbFile,
+    by_unique: &mut HashMap<String, usize>,
+) -> Result<(), VdbError> {
+    let data = match body.data {
+        Some(data) => data,
+        None => {
+            let parent = by_unique.get(&d.instance_parent).map(|&i| &file.grids[i]);
+            match parent {
+                Some(p) if p.data.value_type() == data_kind_name(kind) => p.data.clone(),
+                _ => {
+                    return Err(c
+                        .malformed_at(
+                            d.desc_at,
+                            format!(
+                                "the instance parent \"{}\" is not an earlier grid of the same type",
+                                d.instance_parent.escape_debug()
+                            ),
+                        )
+                        .in_grid(&d.name));
+                }
             }
         }
     };
-    if has_offsets && c.pos() as i64 != end_pos {
+    if has_offsets && body.end as i64 != d.end_pos {
         return Err(c
             .malformed_at(
-                c.pos(),
+                body.end,
                 format!(
-                    "the grid ends at byte {} but its descriptor says {end_pos}",
-                    c.pos()
+                    "the grid ends at byte {} but its descriptor says {}",
+                    body.end, d.end_pos
                 ),
             )
-            .in_grid(&name));
+            .in_grid(&d.name));
     }
-    by_unique.insert(unique_name.clone(), file.grids.len());
+    by_unique.insert(d.unique_name.clone(), file.grids.len());
     file.storage.push(GridStorage {
-        unique_name,
-        type_name,
-        compression: flags,
-        half: half && kind != ValueKind::Int,
-        instance_parent,
-        grid_offset: data_at as u64,
-        buffer_offset: if has_offsets { block_pos as u64 } else { 0 },
-        end_offset: c.pos() as u64,
+        unique_name: d.unique_name,
+        type_name: d.type_name,
+        compression: body.flags,
+        half: body.half && kind != ValueKind::Int,
+        instance_parent: d.instance_parent,
+        grid_offset: body.data_at as u64,
+        buffer_offset: if has_offsets { d.block_pos as u64 } else { 0 },
+        end_offset: body.end as u64,
     });
     file.grids.push(VdbGrid {
-        name,
-        class,
-        transform,
+        name: d.name,
+        class: body.class,
+        transform: body.transform,
         data,
-        metadata,
+        metadata: body.metadata,
     });
     Ok(())
+}
+
+/// One grid: descriptor, then (at the grid offset) its data.
+fn read_grid(
+    c: &mut Cursor<'_>,
+    has_offsets: bool,
+    file: &mut VdbFile,
+    by_unique: &mut HashMap<String, usize>,
+    scratch: &mut Scratch,
+) -> Result<(), VdbError> {
+    let d = read_descriptor(c, has_offsets)?;
+    let Some(kind) = d.kind else {
+        // Only with grid offsets (read_descriptor refuses it otherwise).
+        c.seek(d.end_pos as u64, "the grid end offset")?;
+        file.skipped.push(SkippedGrid {
+            unique_name: d.unique_name,
+            type_name: d.type_name,
+        });
+        return Ok(());
+    };
+    if has_offsets {
+        c.seek(d.grid_pos as u64, "the grid offset")?;
+    }
+    let body = read_body(c, &d, kind, has_offsets, scratch)?;
+    add_grid(c, d, kind, body, has_offsets, file, by_unique)
+}
+
+/// Every grid of a file with grid offsets, the grids read in parallel: the descriptors are
+/// found one after the other (each grid ends where the next descriptor starts), then each
+/// grid's data is read from its own offset. The grids and any error are those of
+/// [`read_grid`] one grid after the other: the first grid's error in file order, a
+/// descriptor's error after those of the grids before it.
+fn read_grids_parallel(
+    c: &mut Cursor<'_>,
+    count: usize,
+    file: &mut VdbFile,
+    by_unique: &mut HashMap<String, usize>,
+) -> Result<(), VdbError> {
+    use rayon::prelude::*;
+    let mut descriptors = Vec::new();
+    let mut descriptor_error = None;
+    for _ in 0..count {
+        match read_descriptor(c, true) {
+            Ok(d) => {
+                // Where read_grid leaves the cursor when the grid is well formed.
+                c.seek(d.end_pos as u64, "the grid end offset")?;
+                descriptors.push(d);
+            }
+            Err(e) => {
+                descriptor_error = Some(e);
+                break;
+            }
+        }
+    }
+    let base = c.clone();
+    let bodies: Vec<Option<Result<Body, VdbError>>> = descriptors
+        .par_iter()
+        .map_init(Scratch::default, |scratch, d| {
+            let kind = d.kind?;
+            let mut gc = base.clone();
+            Some(
+                gc.seek(d.grid_pos as u64, "the grid offset")
+                    .and_then(|()| read_body(&mut gc, d, kind, true, scratch)),
+            )
+        })
+        .collect();
+    for (d, body) in descriptors.into_iter().zip(bodies) {
+        match (d.kind, body) {
+            (Some(kind), Some(body)) => add_grid(c, d, kind, body?, true, file, by_unique)?,
+            _ => file.skipped.push(SkippedGrid {
+                unique_name: d.unique_name,
+                type_name: d.type_name,
+            }),
+        }
+    }
+    match descriptor_error {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
 }
 
 fn data_kind_name(k: ValueKind) -> &'static str {
@@ -321,11 +469,33 @@ fn read_tree<T: VdbValue>(
     Ok(grid)
 }
 
-/// A leaf's value mask and values, decoded from its buffer.
-type DecodedLeaf<T> = (LeafMask, Box<[T; LEAF_SIZE]>);
-
 /// Leaf buffers decoded at once (about 2 MB of float values).
 const LEAF_CHUNK: usize = 1024;
+
+/// Decodes the leaf buffer at `c` into a new leaf at `origin`: its value mask, then its
+/// values.
+fn decode_leaf<T: VdbValue>(
+    c: &mut Cursor<'_>,
+    origin: IVec3,
+    background: T,
+    flags: u32,
+    half: bool,
+    scratch: &mut Scratch,
+) -> Result<Box<Leaf<T>>, VdbError> {
+    let mask: LeafMask = read_mask(c, "a leaf's value mask")?;
+    let mut leaf = Box::new(Leaf::new(origin, T::ZERO, false));
+    *leaf.value_mask_mut() = mask;
+    read_values(
+        c,
+        &mut leaf.values_mut()[..],
+        &mask,
+        background,
+        flags,
+        half,
+        scratch,
+    )?;
+    Ok(leaf)
+}
 
 /// Reads every leaf buffer, in the order of `roots`: one serial pass finds where each starts
 /// (checking the structure as it goes), then the buffers are decompressed in parallel, chunk
@@ -346,11 +516,8 @@ fn read_leaf_buffers<T: VdbValue>(
         .flat_map(|r| r.leaves.iter().copied())
         .collect();
     if rayon::current_num_threads() == 1 || origins.len() < 64 {
-        let mut values = [T::ZERO; LEAF_SIZE];
         for &origin in &origins {
-            let mask: LeafMask = read_mask(c, "a leaf's value mask")?;
-            read_values(c, &mut values, &mask, background, flags, half, scratch)?;
-            grid.insert_leaf_values(origin, values, mask);
+            grid.insert_leaf(decode_leaf(c, origin, background, flags, half, scratch)?);
         }
         return Ok(());
     }
@@ -368,28 +535,18 @@ fn read_leaf_buffers<T: VdbValue>(
     }
     let base = c.clone();
     for (ch, chunk) in starts.chunks(LEAF_CHUNK).enumerate() {
-        let decoded: Vec<Result<DecodedLeaf<T>, VdbError>> = chunk
+        let decoded: Vec<Result<Box<Leaf<T>>, VdbError>> = chunk
             .par_iter()
-            .map_init(Scratch::default, |scratch, &at| {
+            .enumerate()
+            .map_init(Scratch::default, |scratch, (k, &at)| {
                 let mut lc = base.clone();
                 lc.seek(at as u64, "a leaf buffer")?;
-                let mask: LeafMask = read_mask(&mut lc, "a leaf's value mask")?;
-                let mut values = Box::new([T::ZERO; LEAF_SIZE]);
-                read_values(
-                    &mut lc,
-                    &mut values[..],
-                    &mask,
-                    background,
-                    flags,
-                    half,
-                    scratch,
-                )?;
-                Ok((mask, values))
+                let origin = origins[ch * LEAF_CHUNK + k];
+                decode_leaf(&mut lc, origin, background, flags, half, scratch)
             })
             .collect();
-        for (k, d) in decoded.into_iter().enumerate() {
-            let (mask, values) = d?;
-            grid.insert_leaf_values(origins[ch * LEAF_CHUNK + k], *values, mask);
+        for leaf in decoded {
+            grid.insert_leaf(leaf?);
         }
     }
     match structural {

@@ -627,7 +627,9 @@ pub(crate) fn write_spilled(
 /// order (the bytes do not depend on the thread count); a chunk holds about 2 MB.
 const LEAF_CHUNK: usize = 1024;
 
-/// Every leaf, in the topology's order: its value mask again, then its values.
+/// Every leaf, in the topology's order: its value mask again, then its values. On more than
+/// one thread the leaves are encoded chunk by chunk in parallel, each chunk while the one
+/// before it is written (and hashed, see `Out`) on this thread.
 fn write_buffers<W: Write, T: VdbValue>(
     o: &mut W,
     grid: &Grid<T>,
@@ -659,20 +661,32 @@ fn write_buffers<W: Write, T: VdbValue>(
         }
         return Ok(());
     }
-    for chunk in leaves.chunks(LEAF_CHUNK) {
-        let encoded: Vec<Vec<u8>> = chunk
+    let encode_chunk = |chunk: &[&crate::grid::Leaf<T>]| -> io::Result<Vec<Vec<u8>>> {
+        chunk
             .par_iter()
             .map_init(EncodeBuffers::default, |buf, leaf| {
                 let mut w = Vec::new();
                 encode(&mut w, leaf, buf).map(|()| w)
             })
-            .collect::<io::Result<_>>()?;
-        for e in &encoded {
+            .collect()
+    };
+    let write_chunk = |o: &mut W, encoded: &[Vec<u8>]| -> io::Result<()> {
+        for e in encoded {
             o.write_all(e)?;
         }
-        progress.inc(chunk.len() as u64);
+        progress.inc(encoded.len() as u64);
+        Ok(())
+    };
+    let mut pending: Vec<Vec<u8>> = Vec::new();
+    for chunk in leaves.chunks(LEAF_CHUNK) {
+        let mut next = None;
+        rayon::in_place_scope(|s| {
+            s.spawn(|_| next = Some(encode_chunk(chunk)));
+            write_chunk(o, &pending)
+        })?;
+        pending = next.expect("the scope ran the encoding")?;
     }
-    Ok(())
+    write_chunk(o, &pending)
 }
 
 #[cfg(test)]
