@@ -4,7 +4,7 @@
 //! | Whorl | OpenVDB |
 //! |---|---|
 //! | `io::vdb::read` (every grid) | `io::File::getGrids`, delayed loading off |
-//! | `io::vdb::write_refs`, zip (Whorl's default) and blosc | `io::File::write`, blosc (OpenVDB's default) and zip |
+//! | `io::vdb::write_refs`, blosc (the default of both) and zip | `io::File::write`, blosc and zip |
 //! | `ops::narrow_band_of_grids` of the `surface` grid | `tools::sdfToSdf` (and `tools::levelSetRebuild`) |
 //! | `mesh::extract_level_set_with`, no attributes | `tools::volumeToMesh` |
 //!
@@ -13,8 +13,8 @@
 //! file's folder (so both writers write to the same disk). `$WHORL_STAGES_REPEAT` (default 3)
 //! runs of each stage, the best kept. OpenVDB's side is `tools/openvdb_stages.cpp`, compiled
 //! here with g++ into `target/openvdb_stages` when missing (it needs Debian's
-//! `libopenvdb-dev`). Prints the table in Markdown, with CPU time / wall time per stage and
-//! the machine's load average. `$WHORL_STAGES_ONLY=read,write_zip` (stage names of the table)
+//! `libopenvdb-dev` and `libboost-dev`). Prints the table in Markdown, with CPU time / wall
+//! time per stage and the machine's load average. `$WHORL_STAGES_ONLY=read,write_zip` (stage names of the table)
 //! runs only those stages of Whorl and not OpenVDB's driver: for profiling one stage.
 
 use std::path::{Path, PathBuf};
@@ -107,7 +107,9 @@ fn driver(root: &Path) -> Option<PathBuf> {
             .status()
             .is_ok_and(|s| s.success());
         if !ok {
-            eprintln!("(g++ could not build the driver: is libopenvdb-dev installed?)");
+            eprintln!(
+                "(g++ could not build the driver: are libopenvdb-dev and libboost-dev installed?)"
+            );
             return None;
         }
     }

@@ -4,7 +4,8 @@
 //   g++ -O2 -std=c++17 tools/openvdb_stages.cpp -o target/openvdb_stages \
 //       -lopenvdb -ltbb -lImath-3_1 -lpthread
 //
-// against Debian's libopenvdb-dev. Usage:
+// against Debian's OpenVDB headers (`apt-get install -y libopenvdb-dev libboost-dev`: the
+// headers include Boost's, which libopenvdb-dev does not pull in). Usage:
 //
 //   openvdb_stages FILE.vdb SURFACE_GRID OUT_DIR REPEAT
 //
@@ -13,7 +14,7 @@
 //
 // - read: every grid of FILE, delayed loading off (so every leaf is decoded, as Whorl does);
 // - write_blosc / write_zip: those grids written to OUT_DIR/openvdb.vdb with
-//   blosc + active mask (OpenVDB's default) and zip + active mask (Whorl's default);
+//   blosc + active mask (the default of OpenVDB and of Whorl) and zip + active mask;
 // - sdf_to_sdf: tools::sdfToSdf (fast sweeping, one iteration) of SURFACE_GRID;
 // - rebuild: tools::levelSetRebuild of SURFACE_GRID at its own half width;
 // - mesh: tools::volumeToMesh of SURFACE_GRID at iso 0, adaptivity 0.
