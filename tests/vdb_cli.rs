@@ -58,7 +58,7 @@ fn build_writes_a_vdb_and_info_lists_it() {
     assert_eq!(surface["transform"]["map"], "UniformScaleMap");
     let h = report["voxel_size"].as_f64().unwrap();
     assert!((surface["voxel_size"][0].as_f64().unwrap() - h).abs() < 1e-12);
-    assert_eq!(surface["compression"], "zip + active values");
+    assert_eq!(surface["compression"], "blosc + active values");
     assert_eq!(surface["metadata"]["creator"], whorl::io::vdb::CREATOR);
     assert_eq!(grids[1]["type"], "Tree_vec3s_5_4_3");
     assert_eq!(grids[2]["type"], "Tree_int32_5_4_3");

@@ -639,7 +639,7 @@ fn huge_counts_are_rejected_before_allocating() {
         VdbTransform::uniform(ls.voxel_size()),
         GridData::Float(ls.surface().clone()),
     )];
-    let bytes = bytes_of(&grids, &WriteOptions::default());
+    let bytes = bytes_of(&grids, &opts(Compression::Zip, false));
     let file = vdb::read_bytes(&bytes).unwrap();
     let s = &file.storage[0];
     // Offsets inside the grid: flags, metadata, transform, then the topology.

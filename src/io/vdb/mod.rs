@@ -12,9 +12,9 @@
 //! - Transforms ([`VdbTransform`]): `UniformScaleMap`, `UniformScaleTranslateMap`, `ScaleMap`,
 //!   `ScaleTranslateMap`, `TranslationMap`, `AffineMap` and `UnitaryMap` (read); the first
 //!   four and `AffineMap` are written.
-//! - Compression: none, active-mask, active-mask + zlib (the default here) and active-mask +
-//!   blosc/lz4 (OpenVDB's default); the reader also takes zlib or blosc without the active
-//!   mask, and blosc chunks compressed with lz4 or zlib.
+//! - Compression: none, active-mask, active-mask + zlib and active-mask + blosc/lz4 (OpenVDB's
+//!   default and Whorl's); the reader also takes zlib or blosc without the active mask, and
+//!   blosc chunks compressed with lz4 or zlib.
 //! - Root tiles, internal tiles, instanced grids, metadata of every OpenVDB type (unknown
 //!   types are kept as bytes).
 //!
@@ -84,12 +84,16 @@ pub enum Compression {
     None,
     /// Inactive values replaced by a per-node code and at most a mask (flags `ACTIVE_MASK`).
     ActiveMask,
-    /// Active mask, then zlib on each value block (flags `ACTIVE_MASK | ZIP`); the default:
-    /// about 15 times smaller than [`Compression::None`] for a level set.
-    #[default]
+    /// Active mask, then zlib on each value block (flags `ACTIVE_MASK | ZIP`): about 15 times
+    /// smaller than [`Compression::None`] for a level set, but about three times slower to
+    /// write and 1.5 times slower to read than [`Compression::Blosc`] (zlib's per-stream
+    /// Huffman tables cost as much as the data of a leaf's short stream).
     Zip,
     /// Active mask, then blosc (lz4, byte shuffle) on each value block (flags
-    /// `ACTIVE_MASK | BLOSC`), what OpenVDB writes by default.
+    /// `ACTIVE_MASK | BLOSC`), what OpenVDB writes by default; the default here too: on a
+    /// murex level set at res 1024 it is also about a tenth smaller than [`Compression::Zip`]
+    /// (the byte shuffle gathers the exponent bytes, which lz4 then compresses well).
+    #[default]
     Blosc,
 }
 
@@ -135,7 +139,7 @@ pub fn compression_to_string(flags: u32) -> String {
 /// Options of [`write()`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct WriteOptions {
-    /// How value blocks are compressed (default [`Compression::Zip`]).
+    /// How value blocks are compressed (default [`Compression::Blosc`]).
     pub compression: Compression,
     /// Store `float` and `vec3s` values as 16-bit halves (`int32` grids are unaffected).
     pub half: bool,
