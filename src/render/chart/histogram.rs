@@ -204,17 +204,23 @@ fn ticks(max: f64, n: usize) -> (f64, Vec<f64>) {
     (step, (0..=k).map(|i| i as f64 * step).collect())
 }
 
-/// Draws the histogram of `report` (see the module doc).
-pub fn draw_histogram(report: &Report, style: &HistogramStyle) -> Image {
+/// A chart's blank canvas for `style` (at least 320×240), its text scale (2 from 800 pixels
+/// wide) and its plot area `[left, right, top, bottom]` in pixels.
+fn canvas(style: &HistogramStyle) -> (Image, i32, [i32; 4]) {
     let (w, h) = (style.width.max(320), style.height.max(240));
-    let mut img = Image::new(w, h);
     let s = if w >= 800 { 2 } else { 1 };
-    let (left, right, top, bottom) = (
+    let plot = [
         28 * s + 60 * s,
         w as i32 - 24 * s,
         44 * s,
         h as i32 - 40 * s,
-    );
+    ];
+    (Image::new(w, h), s, plot)
+}
+
+/// Draws the histogram of `report` (see the module doc).
+pub fn draw_histogram(report: &Report, style: &HistogramStyle) -> Image {
+    let (mut img, s, [left, right, top, bottom]) = canvas(style);
     // Title and summary.
     img.text(left, 8 * s, &style.title, s, BLACK, false);
     let summary = match (report.mean, report.std, report.min, report.max) {
@@ -324,15 +330,7 @@ const BAND: Rgb = [190, 210, 235];
 /// as a light band, the median as a dark line, the area-weighted mean as dots; axes in
 /// degrees and world units. `style.title` is the title line.
 pub fn draw_profile(rows: &[ProfileRow], style: &HistogramStyle) -> Image {
-    let (w, h) = (style.width.max(320), style.height.max(240));
-    let mut img = Image::new(w, h);
-    let s = if w >= 800 { 2 } else { 1 };
-    let (left, right, top, bottom) = (
-        28 * s + 60 * s,
-        w as i32 - 24 * s,
-        44 * s,
-        h as i32 - 40 * s,
-    );
+    let (mut img, s, [left, right, top, bottom]) = canvas(style);
     img.text(left, 8 * s, &style.title, s, BLACK, false);
     let pts: usize = rows.iter().map(|r| r.points).sum();
     let summary = format!(
