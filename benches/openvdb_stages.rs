@@ -1,5 +1,5 @@
 //! Each stage of Whorl against its OpenVDB counterpart on the same grid, in one run
-//! (issue 16, "Benchmarks"; the table is in docs/openvdb-stages.md):
+//! (the table is in docs/openvdb-stages.md):
 //!
 //! | Whorl | OpenVDB |
 //! |---|---|

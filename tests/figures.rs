@@ -1,4 +1,4 @@
-//! Tests pinning the set-ups of the chapter's figures (issue 21) with numbers. The expected
+//! Tests pinning the set-ups of the chapter's figures with numbers. The expected
 //! values come from the chapter's geometry (eq 10.1–10.4 and the §10.3 description: "a
 //! smallish, oval aperture", "a long slender canal … narrowly open"), never from earlier
 //! output:
@@ -8,7 +8,7 @@
 //!   whorl together (between 0.6 and 1.5 times H(θ_end) + D(θ_end));
 //! * the aperture, measured on level sets in the plane of the lip: the opening (inside the
 //!   uncut body, outside the finished shell) is taller (along the axis) than wide, and the
-//!   inside wall narrows it (ignored: issue 21 item 2 is not done yet);
+//!   inside wall narrows it (ignored: the model's opening is not yet an oval taller than wide);
 //! * the apex is closed: on the axis just below the tip the shell is solid;
 //! * `whorl figures` writes 10.1, 10.2, 10.4–10.13b (with 10.12), each panel of a multi-panel
 //!   figure differs from its neighbour in more than 2% of its pixels, and the 10.12 swatches
@@ -133,7 +133,7 @@ fn opening_extent(uncut: &LevelSet, shell: &LevelSet, p: &MurexParams) -> (f64, 
 }
 
 #[test]
-#[ignore = "issue 21 item 2 is not done: the opening measures 2.82 D wide, 3.24 D tall"]
+#[ignore = "not yet an oval: the opening measures 2.82 D wide, 3.24 D tall"]
 fn the_aperture_is_an_oval_taller_than_wide() {
     let p = no_spines();
     // The last whorl's sections (as in Fig 10.11), uncut, cut, cut + inside wall.

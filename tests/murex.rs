@@ -130,7 +130,7 @@ fn the_tree_has_21_sections_and_21_varices() {
     });
     assert_eq!(spine_prims, spines);
     // Body points: 21 sections × 5 instances in the body, plus the sections the aperture
-    // protects (3 × 5) in eq 10.19, plus the protoconch's ball (issue 21).
+    // protects (3 × 5) in eq 10.19, plus the protoconch's ball.
     let body_points = count_prims(&tree, &|s, part| {
         matches!(s, Skeleton::Point { .. }) && part == part::BODY
     });
@@ -677,7 +677,7 @@ fn figures_writes_one_png_per_figure() {
             .read_info()
             .unwrap();
         let info = reader.info();
-        // 10.13b's single panel is twice the panel width (issue 21).
+        // 10.13b's single panel is twice the panel width.
         let scale = if id == "10.13b" { 2 } else { 1 };
         assert_eq!(info.width, 40 * panels * scale, "figure {id}");
         assert!(info.height >= 30, "figure {id}: aspect 0.75 or more");

@@ -1183,7 +1183,7 @@ pub struct ShellTextures {
     pub bumps: Texture,
 }
 
-// The defaults aim at the real shell (issue 21): a pale cream body with a few subtle,
+// The defaults aim at the real shell: a pale cream body with a few subtle,
 // light-tan spiral bands, darker brown spines, faint spots on the bumps.
 const PALE_BODY: [f64; 3] = [0.84, 0.76, 0.64];
 const TAN: [f64; 3] = [0.58, 0.44, 0.30];

@@ -43,7 +43,7 @@ pub fn rock(p: &AnemoneParams, seed: u64) -> Result<Node, Invalid> {
         let dir = DVec3::new(polar.sin() * a.cos(), polar.cos(), polar.sin() * a.sin());
         lumps.push(stone(c + dir * d, p.rock_knob_radius * (1.0 + j * u()))?);
     }
-    // Relief under the anemone's foot (issue 21: on a smooth top the fit of the base, the
+    // Relief under the anemone's foot (on a smooth top the fit of the base, the
     // point of Fig 10.1, hardly shows): a third as many again, larger knobs near the top
     // (polar angle 6°–30°), half of them sunk to dimples' depth so the top undulates.
     for i in 0..p.rock_knobs.div_ceil(3) {

@@ -121,7 +121,7 @@ pub fn body(p: &MurexParams, seed: u64) -> Result<Node, Invalid> {
     ]))
 }
 
-/// The protoconch, the closed tip of the spire (issue 21: the helico-spiral's tube never
+/// The protoconch, the closed tip of the spire (the helico-spiral's tube never
 /// reaches the axis, so without it the spire is open along the axis when seen from above):
 /// a ball on the axis at the height of the first instance, as wide as the first instance is
 /// far from the axis, and a rod down the axis to one whorl (θ_whorl) further, both blended

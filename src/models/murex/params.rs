@@ -12,7 +12,7 @@
 //! Lengths are in section-frame units (one unit = D(θ) of the instance, see
 //! [`super::spiral`]); angles in degrees.
 //!
-//! # Estimates changed for issue 21 (the chapter's figures, faithful)
+//! # Estimates changed so the figures match the chapter's captions
 //!
 //! | parameter | was | now | why |
 //! |---|---|---|---|
