@@ -17,7 +17,8 @@
 //! let opts = whorl::figures::FigureOptions::default();
 //! for f in whorl::figures::select(&["10.5"])? {
 //!     let pic = whorl::figures::figure_picture(&f, &opts, &setups)?;
-//!     whorl::render::write_srgb8_png(format!("fig-{}.png", f.id), pic.width, pic.height, &pic.rgb)?;
+//!     let path = std::path::PathBuf::from(format!("fig-{}.png", f.id));
+//!     whorl::render::write_srgb8_png(&path, pic.width, pic.height, &pic.rgb)?;
 //! }
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
