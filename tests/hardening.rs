@@ -263,8 +263,10 @@ fn nan_and_extreme_values_never_panic_a_stage() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let src = sphere(d);
-    let variants: [(&str, Poison); 4] = [
+    let variants: [(&str, Poison); 5] = [
         ("nan", |i| (i % 5 == 0).then_some(f32::NAN)),
+        // Finite but far deeper than the grid is wide: contact once sized its work by them.
+        ("deep", |i| (i % 13 == 0).then_some(-1e6)),
         ("huge", |i| match i % 7 {
             0 => Some(3e38),
             1 => Some(-3e38),
