@@ -197,11 +197,11 @@ pub fn contact(a: &LevelSet, b: &LevelSet, opts: &ContactOptions) -> Result<Cont
     let mut sa = Side::extend(&blocks, &ia, h, around);
     let mut sb = Side::extend(&blocks, &ib, h, around);
     let (count, depth_a, depth_b) = depths(&sa.phi, &sb.phi, h);
-    // A penetration depth is a distance between two points of the box the distances were
-    // extended over, so no deeper than its diagonal; a larger one comes from band values
-    // that are not distances (a damaged file), and would size the dilation below by garbage.
-    let diagonal = (around.1 - around.0).as_dvec3().length() * h;
-    let (depth_a, depth_b) = (depth_a.min(diagonal), depth_b.min(diagonal));
+    // The box was grown by `grow` voxels so that Ω's depth is found within it: a depth is
+    // measured up to that and no further. A deeper one comes from band values that are not
+    // distances (a damaged file) and would size the dilation and marching below by garbage.
+    let deepest = grow as f64 * h;
+    let (depth_a, depth_b) = (depth_a.min(deepest), depth_b.min(deepest));
     let w = opts
         .width
         .unwrap_or(2.0 * depth_a.max(depth_b))
