@@ -126,6 +126,28 @@ impl Image {
 }
 
 impl Image {
+    /// The y axis and the x axis of the plot box `[left, right, top, bottom]`, `s` pixels
+    /// thick.
+    fn axes(&mut self, plot: [i32; 4], s: i32) {
+        let [left, right, top, bottom] = plot;
+        self.rect(left, top, left + s - 1, bottom, BLACK);
+        self.rect(left, bottom, right, bottom + s - 1, BLACK);
+    }
+
+    /// One x tick at pixel column `x` below the axis at row `bottom`, with its label centred
+    /// under it.
+    fn x_tick(&mut self, x: i32, bottom: i32, s: i32, label: &str) {
+        self.rect(x, bottom, x + s - 1, bottom + 4 * s, BLACK);
+        self.text(
+            x - text_width(label, s) / 2,
+            bottom + 7 * s,
+            label,
+            s,
+            BLACK,
+            false,
+        );
+    }
+
     /// The y ticks (`ys`: pixel row and label) left of the plot box `[left, right, top,
     /// bottom]`, and the x and y axis titles `titles`.
     fn y_axis_and_labels(
@@ -281,20 +303,9 @@ pub fn draw_histogram(report: &Report, style: &HistogramStyle) -> Image {
         img.rect(x0, y, x0, bottom, BAR_EDGE);
         img.rect(x1, y, x1, bottom, BAR_EDGE);
     }
-    img.rect(left, top, left + s - 1, bottom, BLACK);
-    img.rect(left, bottom, right, bottom + s - 1, BLACK);
+    img.axes([left, right, top, bottom], s);
     for &t in &xt {
-        let x = px(t);
-        img.rect(x, bottom, x + s - 1, bottom + 4 * s, BLACK);
-        let l = label(t, xstep);
-        img.text(
-            x - text_width(&l, s) / 2,
-            bottom + 7 * s,
-            &l,
-            s,
-            BLACK,
-            false,
-        );
+        img.x_tick(px(t), bottom, s, &label(t, xstep));
     }
     let ys: Vec<(i32, String)> = yt.iter().map(|&t| (py(t), label(t, ystep))).collect();
     img.y_axis_and_labels(
@@ -381,21 +392,10 @@ pub fn draw_profile(rows: &[ProfileRow], style: &HistogramStyle) -> Image {
         let (x, y) = (px(0.5 * (r.lo + r.hi)), py(r.mean));
         img.rect(x - s, y - s, x + s, y + s, RED);
     }
-    img.rect(left, top, left + s - 1, bottom, BLACK);
-    img.rect(left, bottom, right, bottom + s - 1, BLACK);
+    img.axes([left, right, top, bottom], s);
     let mut t = (x0v / xstep).ceil() * xstep;
     while t <= x1v + 1e-9 {
-        let x = px(t);
-        img.rect(x, bottom, x + s - 1, bottom + 4 * s, BLACK);
-        let l = label(t, xstep);
-        img.text(
-            x - text_width(&l, s) / 2,
-            bottom + 7 * s,
-            &l,
-            s,
-            BLACK,
-            false,
-        );
+        img.x_tick(px(t), bottom, s, &label(t, xstep));
         t += xstep;
     }
     let ys: Vec<(i32, String)> = yt.iter().map(|&t| (py(t), label(t, ystep))).collect();
