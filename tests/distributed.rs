@@ -198,7 +198,8 @@ fn murex_parts_built_apart_in_reverse_assemble_to_the_untiled_bytes() {
 }
 
 /// A sphere with inside tiles of 128³ voxels (placed by the serial phase, apart from the
-/// tiles), with fog and half floats, four blocks per tile, one part per tile.
+/// tiles), with fog, half floats and zip compression (the plan carries the codec), four
+/// blocks per tile, one part per tile.
 #[test]
 fn inside_tiles_fog_and_half_assemble_to_the_untiled_bytes() {
     let m = Model::compile(&whorl::models::builtin("sphere").unwrap()).unwrap();
@@ -212,11 +213,13 @@ fn inside_tiles_fog_and_half_assemble_to_the_untiled_bytes() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     let model = ["sphere", "--res", "480"];
-    let (want, want_report) = untiled(dir, &model, &["--fog", "--half"]);
+    let write = ["--fog", "--half", "--compression", "zip"];
+    let (want, want_report) = untiled(dir, &model, &write);
     let plan = dir.join("plan.json");
     let mut a = vec!["plan"];
     a.extend_from_slice(&model);
-    a.extend_from_slice(&["--fog", "--half", "--tile-blocks", "4", "-o", s(&plan)]);
+    a.extend_from_slice(&write);
+    a.extend_from_slice(&["--tile-blocks", "4", "-o", s(&plan)]);
     ok(&whorl(&a));
     let n = tile_count(&plan);
     assert!(n >= 3, "{n} tiles");

@@ -1,11 +1,14 @@
-//! `whorl build -o FILE.vdb [--fog] [--half]` and `whorl info FILE.vdb [--json]` end to end:
-//! the grids written, the report's outputs, the JSON listing, and one clear error (naming
-//! the file) for a bad file, never a panic or a partial output.
+//! `whorl build -o FILE.vdb [--fog] [--half] [--compression C]` and `whorl info FILE.vdb
+//! [--json]` end to end: the grids written, the report's outputs, the JSON listing, and one
+//! clear error (naming the file) for a bad file, never a panic or a partial output.
 
 use std::path::Path;
 use std::process::{Command, Output};
 
 use serde_json::Value;
+use vdb_util::assert_same_grid;
+
+mod vdb_util;
 
 fn whorl(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_whorl"))
@@ -121,4 +124,88 @@ fn bad_files_give_one_clear_error() {
             .status
             .success()
     );
+}
+
+/// `--compression` reaches the file: each codec's header flags are OpenVDB's constants for it
+/// (`io/Compression.h`: ZIP 0x1, ACTIVE_MASK 0x2, BLOSC 0x4), the decoded grids are the same
+/// bits whatever the codec, a tiled build writes the untiled bytes with it, and an unknown
+/// name is refused before any work. (OpenVDB reading every codec is `vdb_openvdb`'s test.)
+#[test]
+fn compression_flag_selects_the_codec() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let expected = [
+        ("blosc", 0x6),
+        ("zip", 0x3),
+        ("active-mask", 0x2),
+        ("none", 0x0),
+    ];
+    let mut first: Option<whorl::LevelSet> = None;
+    for (name, flags) in expected {
+        let file = format!("{name}.vdb");
+        ok(&whorl(
+            &[
+                "build",
+                "torus",
+                "--res",
+                "40",
+                "-o",
+                &file,
+                "--compression",
+                name,
+            ],
+            d,
+        ));
+        let vdb = whorl::io::vdb::read(&d.join(&file)).unwrap();
+        for s in &vdb.storage {
+            assert_eq!(s.compression, flags, "{name}: {}", s.unique_name);
+        }
+        let ls = whorl::read_level_set(&d.join(&file), &Default::default())
+            .unwrap()
+            .level_set;
+        match &first {
+            None => first = Some(ls),
+            Some(f) => {
+                assert_same_grid(f.surface(), ls.surface(), name);
+                assert_same_grid(f.color(), ls.color(), name);
+                assert_same_grid(f.part(), ls.part(), name);
+            }
+        }
+    }
+    ok(&whorl(
+        &[
+            "build",
+            "torus",
+            "--res",
+            "40",
+            "-o",
+            "zt.vdb",
+            "--compression",
+            "zip",
+            "--tile-blocks",
+            "1",
+        ],
+        d,
+    ));
+    assert_eq!(
+        std::fs::read(d.join("zt.vdb")).unwrap(),
+        std::fs::read(d.join("zip.vdb")).unwrap()
+    );
+    let out = whorl(
+        &[
+            "build",
+            "torus",
+            "--res",
+            "40",
+            "-o",
+            "x.vdb",
+            "--compression",
+            "lzma",
+        ],
+        d,
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("'lzma' is not a compression"), "{err}");
+    assert!(!d.join("x.vdb").exists());
 }

@@ -181,7 +181,7 @@ pub fn build(
 /// untiled build is estimated over `max_memory` bytes or when `tile_blocks` is given (the
 /// same bytes either way); returns the build's statistics as a dict.
 #[pyfunction]
-#[pyo3(signature = (model, path, res=None, *, voxel_size=None, band=3.0, fog=false, half=false, threads=None, max_memory=None, tile_blocks=None))]
+#[pyo3(signature = (model, path, res=None, *, voxel_size=None, band=3.0, fog=false, half=false, compression="blosc", threads=None, max_memory=None, tile_blocks=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn build_vdb<'py>(
     py: Python<'py>,
@@ -192,6 +192,7 @@ pub fn build_vdb<'py>(
     band: f64,
     fog: bool,
     half: bool,
+    compression: &str,
     threads: Option<usize>,
     max_memory: Option<f64>,
     tile_blocks: Option<usize>,
@@ -207,21 +208,27 @@ pub fn build_vdb<'py>(
         tile_blocks,
         ..BuildOptions::default()
     };
-    let out = vdb_options(fog, half);
+    let out = vdb_options(fog, half, compression)?;
     let stats = py
         .detach(|| in_pool(threads, || whorl::build_vdb(&spec, &opts, &path, &out)))?
         .map_err(|e| errors::pipeline(&e))?;
     stats_dict(py, &stats)
 }
 
-fn vdb_options(fog: bool, half: bool) -> VdbOptions {
-    VdbOptions {
+/// The file options of `fog`, `half` and a compression name (`blosc`, `zip`,
+/// `active-mask`, `none`; another name is a `ValueError`).
+fn vdb_options(fog: bool, half: bool, compression: &str) -> PyResult<VdbOptions> {
+    let compression = compression
+        .parse()
+        .map_err(|e: whorl::io::vdb::UnknownCompression| errors::argument(e.to_string()))?;
+    Ok(VdbOptions {
         fog,
         write: WriteOptions {
             half,
+            compression,
             ..WriteOptions::default()
         },
-    }
+    })
 }
 
 /// A build's statistics as a dict.
@@ -650,11 +657,19 @@ impl PyLevelSet {
     /// Writes the `.vdb` file `path` (atomically): `surface`, `color`, `part` (those the
     /// level set has; with
     /// `fog`, a `density` fog volume; for a built contact pair also `surface_a` and
-    /// `surface_b`), values as 16-bit halves with `half`. A built level set gives the same
-    /// bytes as `whorl build -o`.
-    #[pyo3(signature = (path, *, fog=false, half=false))]
-    fn write_vdb(&self, py: Python<'_>, path: PathBuf, fog: bool, half: bool) -> PyResult<()> {
-        let out = vdb_options(fog, half);
+    /// `surface_b`), values as 16-bit halves with `half`, value blocks compressed by
+    /// `compression` (`blosc`, `zip`, `active-mask` or `none`). A built level set gives the
+    /// same bytes as `whorl build -o` with the same options.
+    #[pyo3(signature = (path, *, fog=false, half=false, compression="blosc"))]
+    fn write_vdb(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        fog: bool,
+        half: bool,
+        compression: &str,
+    ) -> PyResult<()> {
+        let out = vdb_options(fog, half, compression)?;
         match &self.held {
             Held::Built(b) => py
                 .detach(|| b.write_vdb(&path, &out))

@@ -47,7 +47,7 @@ impl PyTilePlan {
     /// before them, as `--params` on the command line): the tiles of `tile_blocks` 128³ blocks (or
     /// as many as fit `max_memory` bytes), in file order.
     #[staticmethod]
-    #[pyo3(signature = (model, res=None, *, voxel_size=None, band=3.0, seed=1, params=None, params_file=None, fog=false, half=false, tile_blocks=None, max_memory=None))]
+    #[pyo3(signature = (model, res=None, *, voxel_size=None, band=3.0, seed=1, params=None, params_file=None, fog=false, half=false, compression="blosc", tile_blocks=None, max_memory=None))]
     #[allow(clippy::too_many_arguments)]
     fn make(
         py: Python<'_>,
@@ -60,6 +60,7 @@ impl PyTilePlan {
         params_file: Option<PathBuf>,
         fog: bool,
         half: bool,
+        compression: &str,
         tile_blocks: Option<usize>,
         max_memory: Option<f64>,
     ) -> PyResult<PyTilePlan> {
@@ -91,6 +92,9 @@ impl PyTilePlan {
             band,
             fog,
             half,
+            compression: compression.parse().map_err(
+                |e: whorl::io::vdb::UnknownCompression| errors::argument(e.to_string()),
+            )?,
             tile_blocks,
             max_memory,
             ..PlanOptions::default()

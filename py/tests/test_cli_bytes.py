@@ -33,6 +33,26 @@ def test_builtin_by_name_with_fog_and_half(tmp_path, cli, fog, half):
     same_bytes(tmp_path / "cli.vdb", tmp_path / "py.vdb")
 
 
+@pytest.mark.parametrize("compression", ["zip", "none"])
+def test_compression_is_the_cli_file(tmp_path, cli, compression):
+    cli("build", "torus", "--res", "40", "--compression", compression, "-o", tmp_path / "cli.vdb")
+    whorl.build("torus", res=40).write_vdb(tmp_path / "py.vdb", compression=compression)
+    same_bytes(tmp_path / "cli.vdb", tmp_path / "py.vdb")
+    whorl.build_vdb("torus", tmp_path / "t.vdb", res=40, tile_blocks=1, compression=compression)
+    same_bytes(tmp_path / "cli.vdb", tmp_path / "t.vdb")
+    # Another codec gives other bytes (the default, blosc).
+    whorl.build("torus", res=40).write_vdb(tmp_path / "b.vdb")
+    assert open(tmp_path / "b.vdb", "rb").read() != open(tmp_path / "py.vdb", "rb").read()
+
+
+def test_an_unknown_compression_is_a_value_error(tmp_path):
+    with pytest.raises(ValueError, match="'lz' is not a compression"):
+        whorl.build("sphere", res=16).write_vdb(tmp_path / "x.vdb", compression="lz")
+    with pytest.raises(ValueError, match="not a compression"):
+        whorl.build_vdb("sphere", tmp_path / "y.vdb", res=16, compression="gzip")
+    assert not (tmp_path / "x.vdb").exists() and not (tmp_path / "y.vdb").exists()
+
+
 def test_tiled_build_vdb_is_the_cli_tiled_file_and_the_untiled_one(tmp_path, cli):
     cli("build", "helix-1000", "--voxel-size", "0.01", "--tile-blocks", "1",
         "-o", tmp_path / "cli.vdb")

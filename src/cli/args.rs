@@ -1,10 +1,12 @@
 //! The model arguments, declared once and flattened into every command that builds a model
 //! (`build`, `plan`, `render`, `thickness`): which model (`--seed`, `--param`, `--params`)
-//! and how finely (`--res` or `--voxel-size`, `--band`).
+//! and how finely (`--res` or `--voxel-size`, `--band`); and the write arguments (`--half`,
+//! `--compression`) of every command that writes a `.vdb`.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
+use whorl::io::vdb::{Compression, WriteOptions};
 use whorl::pipeline::{BuildOptions, ModelParams, ModelSpec, Resolution};
 use whorl::sample::DEFAULT_BAND;
 
@@ -73,4 +75,34 @@ impl ModelArgs {
     pub fn param_file(&self) -> Option<&Path> {
         self.param_file.as_deref()
     }
+}
+
+/// `--half` and `--compression`: how a command stores the values of the `.vdb` it writes.
+#[derive(clap::Args, Clone, Debug)]
+pub struct WriteArgs {
+    /// Store float and vec3 values as 16-bit halves in the .vdb file.
+    #[arg(long, requires = "output")]
+    pub half: bool,
+    /// How the .vdb's value blocks are compressed: blosc (OpenVDB's default: fast, small),
+    /// zip (zlib: about 3x slower to write, read by every OpenVDB build, also those without
+    /// blosc), active-mask (inactive values dropped, no codec) or none (every value raw).
+    #[arg(long, value_name = "CODEC", default_value = "blosc", requires = "output", value_parser = parse_compression)]
+    pub compression: Compression,
+}
+
+impl WriteArgs {
+    /// The writer's options.
+    pub fn options(&self) -> WriteOptions {
+        WriteOptions {
+            half: self.half,
+            compression: self.compression,
+            ..WriteOptions::default()
+        }
+    }
+}
+
+/// Parses `--compression` (the names of [`Compression`]).
+fn parse_compression(s: &str) -> std::result::Result<Compression, String> {
+    s.parse()
+        .map_err(|e: whorl::io::vdb::UnknownCompression| e.to_string())
 }

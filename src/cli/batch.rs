@@ -80,6 +80,8 @@ struct Job {
     /// Store floats as halves.
     #[serde(default)]
     half: bool,
+    /// The `.vdb`'s compression (`blosc`, `zip`, `active-mask`, `none`; default blosc).
+    compression: Option<whorl::io::vdb::Compression>,
     /// Worker threads of this job.
     threads: Option<usize>,
     /// Model parameter overrides (`--param key=value`).
@@ -116,8 +118,8 @@ impl Job {
         if self.thickness.is_some() && self.output.is_none() {
             return Err("thickness needs output (the .vdb it measures)".into());
         }
-        if (self.fog || self.half) && self.output.is_none() {
-            return Err("fog and half need output".into());
+        if (self.fog || self.half || self.compression.is_some()) && self.output.is_none() {
+            return Err("fog, half and compression need output".into());
         }
         for (k, v) in &self.params {
             if k.is_empty() || k.contains('=') {
@@ -164,6 +166,9 @@ impl Job {
         }
         if let Some(p) = &self.report {
             opt("report", path(p));
+        }
+        if let Some(c) = self.compression {
+            opt("compression", c.name().to_string());
         }
         for (k, v) in &self.params {
             let v = match v {

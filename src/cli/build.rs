@@ -6,12 +6,11 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 use serde::Serialize;
 
-use whorl::io::vdb::WriteOptions;
 use whorl::ops::ContactReport;
 use whorl::pipeline::{self, BuildOptions, StagePeak, VdbOptions, prepare};
 use whorl::sample::Counters;
 
-use super::args::ModelArgs;
+use super::args::{ModelArgs, WriteArgs};
 
 /// Options of `whorl build`.
 #[derive(clap::Args, Debug)]
@@ -39,9 +38,9 @@ pub struct Args {
     /// Also write a `density` fog volume (0..1 across the band) for volume shaders.
     #[arg(long, requires = "output")]
     pub fog: bool,
-    /// Store float and vec3 values as 16-bit halves in the .vdb file.
-    #[arg(long, requires = "output")]
-    pub half: bool,
+    /// How the .vdb's values are stored.
+    #[command(flatten)]
+    pub write: WriteArgs,
     /// Render a preview picture of the level set (an 800x600 PNG; see `whorl render`).
     #[arg(long, value_name = "OUT.png")]
     pub preview: Option<PathBuf>,
@@ -249,10 +248,7 @@ fn build(a: &Args) -> Result<()> {
     }
     let vdb_opts = VdbOptions {
         fog: a.fog,
-        write: WriteOptions {
-            half: a.half,
-            ..Default::default()
-        },
+        write: a.write.options(),
     };
     let mut outputs: Vec<String> = Vec::new();
     let stages = super::progress::StageBars::new(&name);

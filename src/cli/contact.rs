@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
+use super::args::WriteArgs;
 use super::csg::{read, write_grids};
 use whorl::ops::{ContactOptions, contact};
 use whorl::pipeline::contact_grids;
@@ -38,9 +39,9 @@ pub struct Args {
     /// Write what was found and chosen (depths, width, amplitudes, volumes) as JSON.
     #[arg(long)]
     pub report: Option<PathBuf>,
-    /// Store float and vec3 values as 16-bit halves.
-    #[arg(long)]
-    pub half: bool,
+    /// How the .vdb's values are stored.
+    #[command(flatten)]
+    pub write: WriteArgs,
 }
 
 /// Runs `whorl contact`.
@@ -67,7 +68,7 @@ pub fn run(a: Args) -> Result<()> {
             a.b.display()
         )
     })?;
-    write_grids(&a.output, c.union.transform(), &contact_grids(&c), a.half)?;
+    write_grids(&a.output, c.union.transform(), &contact_grids(&c), &a.write)?;
     let r = &c.report;
     if r.interpenetration_voxels == 0 {
         eprintln!(

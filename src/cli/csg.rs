@@ -7,8 +7,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 
 use whorl::grid::Transform;
-use whorl::io::vdb::{self, GridClass, GridDataRef, LevelSetFile, Select, WriteOptions};
+use whorl::io::vdb::{self, GridClass, GridDataRef, LevelSetFile, Select};
 use whorl::ops::{CsgOp, csg, volume};
+
+use super::args::WriteArgs;
 
 /// The operation.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -44,9 +46,9 @@ pub struct Args {
     /// Where to write the result (surface, color, part; A's transform).
     #[arg(short = 'o', long)]
     pub output: PathBuf,
-    /// Store float and vec3 values as 16-bit halves.
-    #[arg(long)]
-    pub half: bool,
+    /// How the .vdb's values are stored.
+    #[command(flatten)]
+    pub write: WriteArgs,
 }
 
 /// Runs `whorl csg`.
@@ -79,7 +81,7 @@ pub fn run(a: Args) -> Result<()> {
             ("color", GridClass::Unknown, GridDataRef::Vec3(out.color())),
             ("part", GridClass::Unknown, GridDataRef::Int(out.part())),
         ],
-        a.half,
+        &a.write,
     )?;
     eprintln!(
         "{}: {} active voxels in {} leaves, volume {:.6} -> {}",
@@ -105,13 +107,9 @@ pub(super) fn write_grids(
     path: &Path,
     t: Transform,
     grids: &[(&str, GridClass, GridDataRef<'_>)],
-    half: bool,
+    write: &WriteArgs,
 ) -> Result<()> {
     super::ensure_parent(path)?;
-    let opts = WriteOptions {
-        half,
-        ..Default::default()
-    };
-    vdb::write_grids(path, t, grids, &opts)
+    vdb::write_grids(path, t, grids, &write.options())
         .with_context(|| format!("cannot write {}", path.display()))
 }

@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use whorl::pipeline::{PlanModel, PlanOptions, TilePlan, build_part, plan};
 
-use super::args::ModelArgs;
+use super::args::{ModelArgs, WriteArgs};
 
 /// Options of `whorl plan`.
 #[derive(clap::Args, Debug)]
@@ -28,9 +28,9 @@ pub struct Args {
     /// The .vdb will also hold a `density` fog volume.
     #[arg(long)]
     pub fog: bool,
-    /// The .vdb will store float and vec3 values as 16-bit halves.
-    #[arg(long)]
-    pub half: bool,
+    /// How the .vdb will store its values.
+    #[command(flatten)]
+    pub write: WriteArgs,
     /// 128³ blocks per tile.
     #[arg(long, value_name = "K", conflicts_with = "max_memory", value_parser = clap::value_parser!(u64).range(1..=1 << 30))]
     pub tile_blocks: Option<u64>,
@@ -67,7 +67,8 @@ pub fn run(a: Args) -> Result<()> {
         band: a.model_args.band,
         sub_leaf: a.sub_leaf,
         fog: a.fog,
-        half: a.half,
+        half: a.write.half,
+        compression: a.write.compression,
         tile_blocks: a.tile_blocks.map(|k| k as usize),
         max_memory: a.max_memory,
     };

@@ -19,7 +19,8 @@ use serde::{Deserialize, Serialize};
 use super::{ModelParams, ModelSpec, Resolution, Resolved};
 use crate::blobtree::{Aabb, Model};
 use crate::io::vdb::{
-    Assembler, PartError, PartFile, PartWriter, TileMeta, VdbError, VdbOptions, WriteOptions,
+    Assembler, Compression, PartError, PartFile, PartWriter, TileMeta, VdbError, VdbOptions,
+    WriteOptions,
 };
 use crate::level_set::{NarrowBandOptions, narrow_band};
 use crate::sample::{Counters, DEFAULT_BAND, LevelCounters, Plan, SampleOptions, SubLeaf};
@@ -87,6 +88,10 @@ pub struct PlanOptions {
     pub fog: bool,
     /// Store real values as halves.
     pub half: bool,
+    /// The compression of the value blocks (plans written before this field read as the
+    /// default, blosc).
+    #[serde(default)]
+    pub compression: Compression,
     /// 128³ blocks per tile; `None`: as many as fit `max_memory`.
     pub tile_blocks: Option<usize>,
     /// Peak memory per tile to aim for (default: half of the planning machine's memory);
@@ -103,6 +108,7 @@ impl Default for PlanOptions {
             sub_leaf: 1,
             fog: false,
             half: false,
+            compression: Compression::default(),
             tile_blocks: None,
             max_memory: None,
         }
@@ -125,6 +131,7 @@ impl PlanOptions {
     pub fn write_options(&self) -> WriteOptions {
         WriteOptions {
             half: self.half,
+            compression: self.compression,
             ..WriteOptions::default()
         }
     }
@@ -454,6 +461,7 @@ fn make_plan(
     h.field("sub-leaf", &[opts.sub_leaf]);
     h.field("fog", &[u8::from(opts.fog)]);
     h.field("half", &[u8::from(opts.half)]);
+    h.field("compression", opts.compression.name().as_bytes());
     h.field("tile blocks", &(k as u64).to_le_bytes());
     h.field(
         "voxel size",

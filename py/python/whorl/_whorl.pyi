@@ -226,7 +226,9 @@ class LevelSet:
     def volume(self) -> float: ...
     def to_numpy(self, grid: str = "surface", bbox: Optional[IndexBox] = None) -> Tuple[np.ndarray, Vec3]: ...
     def leaves(self, grid: str = "surface") -> Dict[str, np.ndarray]: ...
-    def write_vdb(self, path: PathLike, *, fog: bool = False, half: bool = False) -> None: ...
+    def write_vdb(
+        self, path: PathLike, *, fog: bool = False, half: bool = False, compression: str = "blosc"
+    ) -> None: ...
     def mesh(self, adaptivity: float = 0.0) -> Mesh: ...
     def render(
         self,
@@ -262,6 +264,7 @@ def build_vdb(
     band: float = 3.0,
     fog: bool = False,
     half: bool = False,
+    compression: str = "blosc",
     threads: Optional[int] = None,
     max_memory: Optional[float] = None,
     tile_blocks: Optional[int] = None,
@@ -322,6 +325,7 @@ class TilePlan:
         params_file: Optional[PathLike] = None,
         fog: bool = False,
         half: bool = False,
+        compression: str = "blosc",
         tile_blocks: Optional[int] = None,
         max_memory: Optional[float] = None,
     ) -> TilePlan: ...

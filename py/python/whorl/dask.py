@@ -317,6 +317,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--params", metavar="FILE.ron", help="a RON file of model parameters")
     p.add_argument("--fog", action="store_true", help="also write the density fog volume")
     p.add_argument("--half", action="store_true", help="store float and vec3 values as halves")
+    p.add_argument(
+        "--compression",
+        choices=("blosc", "zip", "active-mask", "none"),
+        help="how the .vdb's value blocks are compressed (default blosc)",
+    )
     tiles = p.add_mutually_exclusive_group()
     tiles.add_argument("--tile-blocks", type=int, metavar="K", help="128³ blocks per tile")
     tiles.add_argument("--max-memory", metavar="SIZE", help="peak memory per tile to aim for (e.g. 2G)")
@@ -360,6 +365,8 @@ def _plan_cmd(whorl: str, a: argparse.Namespace, plan: Path, tile_blocks: Option
         cmd.append("--fog")
     if a.half:
         cmd.append("--half")
+    if a.compression:
+        cmd += ["--compression", a.compression]
     if tile_blocks is not None:
         cmd += ["--tile-blocks", str(tile_blocks)]
     elif a.max_memory:
@@ -386,6 +393,8 @@ def _plan_inprocess(a: argparse.Namespace, plan: Path, tile_blocks: Optional[int
         kw["band"] = a.band
     if a.seed is not None:
         kw["seed"] = a.seed
+    if a.compression:
+        kw["compression"] = a.compression
     if tile_blocks is not None:
         kw["tile_blocks"] = tile_blocks
     elif a.max_memory:

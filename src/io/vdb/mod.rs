@@ -77,8 +77,12 @@ pub const COMPRESS_ACTIVE_MASK: u32 = 0x2;
 /// Compression flag: blosc-compressed value blocks (`COMPRESS_BLOSC`).
 pub const COMPRESS_BLOSC: u32 = 0x4;
 
-/// The compression a writer applies to value blocks.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+/// The compression a writer applies to value blocks. Its names (`none`, `active-mask`,
+/// `zip`, `blosc`) are those of `whorl build --compression` and of a tile plan's JSON.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum Compression {
     /// Every value written raw (flags 0).
     None,
@@ -106,6 +110,16 @@ impl Compression {
         Compression::Blosc,
     ];
 
+    /// The name of this choice: `none`, `active-mask`, `zip` or `blosc`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Compression::None => "none",
+            Compression::ActiveMask => "active-mask",
+            Compression::Zip => "zip",
+            Compression::Blosc => "blosc",
+        }
+    }
+
     /// The OpenVDB compression flags of this choice.
     pub const fn flags(self) -> u32 {
         match self {
@@ -114,6 +128,29 @@ impl Compression {
             Compression::Zip => COMPRESS_ACTIVE_MASK | COMPRESS_ZIP,
             Compression::Blosc => COMPRESS_ACTIVE_MASK | COMPRESS_BLOSC,
         }
+    }
+}
+
+impl std::fmt::Display for Compression {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A compression name that is none of [`Compression::name`]'s.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("'{0}' is not a compression: expected blosc, zip, active-mask or none")]
+pub struct UnknownCompression(pub String);
+
+impl std::str::FromStr for Compression {
+    type Err = UnknownCompression;
+
+    /// Parses a name of [`Compression::name`] (ASCII case ignored).
+    fn from_str(s: &str) -> Result<Compression, UnknownCompression> {
+        Compression::ALL
+            .into_iter()
+            .find(|c| c.name().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| UnknownCompression(s.to_string()))
     }
 }
 
