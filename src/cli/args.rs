@@ -1,6 +1,6 @@
 //! The model arguments, declared once and flattened into every command that builds a model
-//! (`build`, `plan`, `render`, `thickness`): which model (`--seed`, `--param`, `--params`)
-//! and how finely (`--res` or `--voxel-size`, `--band`); and the write arguments (`--half`,
+//! (`build`, `plan`, `render`, `thickness`): which model (`--seed`, `--param`, `--params`,
+//! also flattened alone into `figures`) and how finely (`--res` or `--voxel-size`, `--band`); and the write arguments (`--half`,
 //! `--compression`) of every command that writes a `.vdb`.
 
 use std::path::{Path, PathBuf};
@@ -10,7 +10,7 @@ use whorl::io::vdb::{Compression, WriteOptions};
 use whorl::pipeline::{BuildOptions, ModelParams, ModelSpec, Resolution};
 use whorl::sample::DEFAULT_BAND;
 
-/// `--res`/`--voxel-size`, `--band`, `--seed`, `--param`, `--params`.
+/// `--res`/`--voxel-size`, `--band`, and the model's [`ParamArgs`].
 #[derive(clap::Args, Clone, Debug)]
 pub struct ModelArgs {
     /// Voxels along the longest side of the model's surface bounding box.
@@ -22,6 +22,15 @@ pub struct ModelArgs {
     /// Half width of the narrow band, in voxels.
     #[arg(long, default_value_t = DEFAULT_BAND)]
     pub band: f64,
+    /// The model's seed and parameters.
+    #[command(flatten)]
+    pub param: ParamArgs,
+}
+
+/// `--seed`, `--param`, `--params`: which variant of a model (also `whorl figures`, which
+/// takes no MODEL or resolution of this kind).
+#[derive(clap::Args, Clone, Debug)]
+pub struct ParamArgs {
     /// Seed of the model's random choices (models without any ignore it; `murex` draws its
     /// bump jitter and axial spine bends from it).
     #[arg(long, default_value_t = 1)]
@@ -63,17 +72,24 @@ impl ModelArgs {
     pub fn spec(&self, model: &str) -> Result<ModelSpec> {
         Ok(ModelSpec::from_arg(
             model,
-            self.seed,
-            ModelParams {
-                file: self.param_file.clone(),
-                assignments: self.params.clone(),
-            },
+            self.param.seed,
+            self.param.model_params(),
         )?)
     }
 
     /// The parameter file, if given (an input every command checks before its work).
     pub fn param_file(&self) -> Option<&Path> {
-        self.param_file.as_deref()
+        self.param.param_file.as_deref()
+    }
+}
+
+impl ParamArgs {
+    /// The parameters as the library takes them (the file first, then each assignment).
+    pub fn model_params(&self) -> ModelParams {
+        ModelParams {
+            file: self.param_file.clone(),
+            assignments: self.params.clone(),
+        }
     }
 }
 

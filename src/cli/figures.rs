@@ -8,6 +8,8 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use whorl::figures::{self, FigureError, FigureOptions};
 
+use super::args::ParamArgs;
+
 /// Options of `whorl figures`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -24,15 +26,9 @@ pub struct Args {
     /// Voxels along the longest side of each panel's surface bounding box (10.13b: twice).
     #[arg(long, default_value_t = 192)]
     pub res: u32,
-    /// Seed of the model's random choices.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Override one murex parameter, KEY=VALUE (repeatable; after --params).
-    #[arg(long = "param", value_name = "KEY=VALUE")]
-    pub params: Vec<String>,
-    /// A RON file of murex parameters.
-    #[arg(long = "params", value_name = "FILE.ron")]
-    pub param_file: Option<PathBuf>,
+    /// The murex's seed and parameters (every figure of the shell uses them).
+    #[command(flatten)]
+    pub param: ParamArgs,
     /// Camera azimuth for every figure (degrees; default: each figure's own view).
     #[arg(long, allow_negative_numbers = true)]
     pub azimuth: Option<f64>,
@@ -63,7 +59,7 @@ fn run_in_pool(a: &Args) -> Result<()> {
     let opts = FigureOptions {
         panel_width: a.panel_width,
         res: a.res,
-        seed: a.seed,
+        seed: a.param.seed,
         azimuth: a.azimuth,
         elevation: a.elevation,
         ao: a.ao,
@@ -90,12 +86,8 @@ fn run_in_pool(a: &Args) -> Result<()> {
         );
     }
     let figures = figures::select(&a.only)?;
-    let params = whorl::pipeline::ModelParams {
-        file: a.param_file.clone(),
-        assignments: a.params.clone(),
-    }
-    .murex()?;
-    let setups = whorl::models::murex::figure_models_with(&params, a.seed)?;
+    let params = a.param.model_params().murex()?;
+    let setups = whorl::models::murex::figure_models_with(&params, a.param.seed)?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create the folder {}", a.out.display()))?;
     let mut written = Vec::new();

@@ -57,9 +57,9 @@ pub fn run(a: Args) -> Result<()> {
     let t0 = Instant::now();
     let model = PlanModel {
         model: a.model.clone(),
-        seed: a.model_args.seed,
-        params: a.model_args.params.clone(),
-        params_file: a.model_args.param_file.clone(),
+        seed: a.model_args.param.seed,
+        params: a.model_args.param.params.clone(),
+        params_file: a.model_args.param.param_file.clone(),
     };
     let opts = PlanOptions {
         res: a.model_args.res_given(),

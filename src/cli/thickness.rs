@@ -341,14 +341,10 @@ impl GrowthAngle {
         let from_file = input.ends_with(".vdb");
         if !from_file && !is_murex(input) {
             bail!(
-                "--profile measures along the murex's growth: the input must be `murex` or a                  .vdb built from it (with the same --param/--params), got {input}"
+                "--profile measures along the murex's growth: the input must be `murex` or a .vdb built from it (with the same --param/--params), got {input}"
             );
         }
-        let p = whorl::pipeline::ModelParams {
-            file: m.param_file.clone(),
-            assignments: m.params.clone(),
-        }
-        .murex()?;
+        let p = m.param.model_params().murex()?;
         let end = whorl::models::murex::end_angle(&p);
         let e = end.rem_euclid(360.0).to_radians();
         let to_upright =
