@@ -19,6 +19,7 @@ use whorl::level_set::thickness::{
     Blocking, Report, ReportOptions, Thickness, ThicknessOptions, part_stats, profile, report,
     thickness_blocks, thickness_with, thickness_within,
 };
+use whorl::models::murex::GrowthAngle;
 use whorl::render::chart::{
     ColorScale, HistogramStyle, legend, lin, surface_colors, write_histogram_png, write_profile_png,
 };
@@ -194,7 +195,7 @@ fn measure(a: &Args) -> Result<()> {
     }
     // The spiral of the profile (checked before the measurement).
     let growth = match &a.profile {
-        Some(_) => Some(GrowthAngle::new(&a.input, &a.model_args)?),
+        Some(_) => Some(growth_angle(&a.input, &a.model_args)?),
         None => None,
     };
     let t1 = Instant::now();
@@ -324,56 +325,15 @@ fn is_murex(input: &str) -> bool {
     input == "murex"
 }
 
-/// The helico-spiral angle θ of growth of a point of the murex (docs/thickness.md): the
-/// point is taken back to the chapter frame (the inverse of `murex::upright`), its angle
-/// about the shell axis gives θ modulo 360°, and the whorl it lies in is the turn whose
-/// spiral centre (eq 10.1–10.2) is nearest in units of that turn's tube size D(θ) (eq 10.3).
-struct GrowthAngle {
-    spiral: whorl::models::murex::HelicoSpiral,
-    /// θ of the body's end (the aperture's lip).
-    end: f64,
-    /// The rotation from the upright (world) frame back to the chapter frame.
-    to_chapter: glam::DQuat,
-}
-
-impl GrowthAngle {
-    fn new(input: &str, m: &ModelArgs) -> Result<GrowthAngle> {
-        let from_file = input.ends_with(".vdb");
-        if !from_file && !is_murex(input) {
-            bail!(
-                "--profile measures along the murex's growth: the input must be `murex` or a .vdb built from it (with the same --param/--params), got {input}"
-            );
-        }
-        let p = m.param.model_params().murex()?;
-        let end = whorl::models::murex::end_angle(&p);
-        let e = end.rem_euclid(360.0).to_radians();
-        let to_upright =
-            glam::DQuat::from_rotation_y(e) * glam::DQuat::from_rotation_x(std::f64::consts::PI);
-        Ok(GrowthAngle {
-            spiral: p.spiral(),
-            end,
-            to_chapter: to_upright.inverse(),
-        })
+/// The murex's θ of growth for `--profile` (docs/thickness.md): the input must be the
+/// murex, or a `.vdb` built from it with the same parameters.
+fn growth_angle(input: &str, m: &ModelArgs) -> Result<GrowthAngle> {
+    if !input.ends_with(".vdb") && !is_murex(input) {
+        bail!(
+            "--profile measures along the murex's growth: the input must be `murex` or a .vdb built from it (with the same --param/--params), got {input}"
+        );
     }
-
-    /// θ (degrees) of the world point `w`; `None` on the shell axis.
-    fn theta(&self, w: DVec3) -> Option<f64> {
-        let q = self.to_chapter * w;
-        if q.x.hypot(q.z) < 1e-12 {
-            return None;
-        }
-        let base = (-q.z).atan2(q.x).to_degrees().rem_euclid(360.0);
-        let turns = (self.end / 360.0).ceil() as i64 + 1;
-        (0..=turns)
-            .map(|k| base + 360.0 * k as f64)
-            .filter(|&t| t <= self.end + 360.0)
-            .map(|t| {
-                let d = (q - self.spiral.point(t)).length() / self.spiral.size(t);
-                (d, t)
-            })
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, t)| t)
-    }
+    Ok(GrowthAngle::new(&m.param.model_params().murex()?))
 }
 
 fn display_name(input: &str) -> String {

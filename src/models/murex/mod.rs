@@ -65,6 +65,7 @@ mod bumps;
 mod canal;
 mod cavity;
 mod figures;
+mod growth;
 mod params;
 pub mod spiral;
 mod varix;
@@ -85,6 +86,7 @@ pub use canal::{
 };
 pub use cavity::{body_tube_radius, cavity, cavity_nodes, hollow};
 pub use figures::{FIGURE_WALL, SECTION_PANEL, figure_models, figure_models_with};
+pub use growth::{GrowthAngle, upright_rotation};
 pub use params::{MurexParams, PARAM_NAMES};
 pub use spiral::HelicoSpiral;
 pub use varix::{VarixStage, b_line, spine, varix, varix_angle, varix_base, varix_base_staged};
