@@ -243,13 +243,12 @@ impl Update {
 #[inline]
 pub(crate) fn solve<D: Domain + ?Sized>(
     domain: &D,
-    values: &[f32],
-    state: &[u8],
+    cells: &[Cell],
     node: usize,
     second: bool,
     h: f64,
 ) -> Option<Update> {
-    let me = state[node];
+    let me = cells[node].s;
     let neg = me & NEG != 0;
     let nbs = domain.neighbors(node);
     let mut terms = [Term::default(); 3];
@@ -258,8 +257,9 @@ pub(crate) fn solve<D: Domain + ?Sized>(
         let mut best: Option<(usize, f32, bool)> = None;
         for (side, positive) in [false, true].into_iter().enumerate() {
             if let Some(nb) = nbs[2 * axis + side] {
-                if usable(state[nb], me) {
-                    let v = seen(values[nb], neg);
+                let c = cells[nb];
+                if usable(c.s, me) {
+                    let v = seen(c.v, neg);
                     if best.is_none_or(|(_, bv, _)| v < bv) {
                         best = Some((nb, v, positive));
                     }
@@ -276,8 +276,9 @@ pub(crate) fn solve<D: Domain + ?Sized>(
         };
         if second {
             if let Some(nb2) = domain.neighbor(nb, axis, positive) {
-                if usable(state[nb2], me) {
-                    let v2 = seen(values[nb2], neg);
+                let c2 = cells[nb2];
+                if usable(c2.s, me) {
+                    let v2 = seen(c2.v, neg);
                     if v2 <= v {
                         term.t = (4.0 * v as f64 - v2 as f64) / 3.0;
                         term.sqrt_alpha = 1.5;
@@ -325,12 +326,20 @@ pub(crate) fn solve<D: Domain + ?Sized>(
 
 // --- the marcher -----------------------------------------------------------
 
+/// A node's value and state byte side by side: a march reads both of every neighbour it
+/// looks at, so one cache line serves both.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Cell {
+    v: f32,
+    s: u8,
+}
+
 /// Reusable working memory for marches (a state byte per node and the
 /// heap). Reusing one `Marcher` across many marches avoids reallocating;
 /// the free functions of this crate create a temporary one.
 #[derive(Debug, Default, Clone)]
 pub struct Marcher {
-    state: Vec<u8>,
+    cells: Vec<Cell>,
     heap: BucketQueue<u64>,
 }
 
@@ -401,7 +410,7 @@ impl Marcher {
                 options,
                 signed,
                 extension,
-                &mut self.state,
+                &mut self.cells,
                 &mut heap,
             );
             self.heap = heap;
@@ -415,7 +424,7 @@ impl Marcher {
                 options,
                 signed,
                 extension,
-                &mut self.state,
+                &mut self.cells,
                 &mut heap,
             )
         }
@@ -430,7 +439,7 @@ fn run_with_heap<D: Domain + ?Sized, E: Extension, K: Key>(
     options: &Options,
     signed: bool,
     extension: &mut E,
-    state: &mut Vec<u8>,
+    cells: &mut Vec<Cell>,
     heap: &mut BucketQueue<K>,
 ) -> MarchStats {
     let len = domain.len();
@@ -439,28 +448,30 @@ fn run_with_heap<D: Domain + ?Sized, E: Extension, K: Key>(
     let max = options.max_distance;
     let mut stats = MarchStats::default();
 
-    state.clear();
-    state.extend(values.iter().zip(known).map(|(&v, &k)| {
+    cells.clear();
+    cells.extend(values.iter().zip(known).map(|(&v, &k)| {
         let neg = if signed && v < 0.0 { NEG } else { 0 };
-        if k { neg | KNOWN | FROZEN } else { neg }
+        let s = if k { neg | KNOWN | FROZEN } else { neg };
+        Cell { v, s }
     }));
     heap.reset(max);
 
     // Seed: every non-known neighbour of a frozen node, computed once from
     // all frozen neighbours.
     for node in 0..len {
-        if state[node] & FROZEN == 0 {
+        if cells[node].s & FROZEN == 0 {
             continue;
         }
         stats.frozen += 1;
         for nb in domain.neighbors(node).into_iter().flatten() {
-            if state[nb] & STATUS != 0 {
+            if cells[nb].s & STATUS != 0 {
                 continue;
             }
-            if let Some(up) = solve(domain, values, state, nb, second, h) {
+            if let Some(up) = solve(domain, cells, nb, second, h) {
                 let t = up.value as f32;
-                values[nb] = seen(t, state[nb] & NEG != 0);
-                state[nb] |= TRIAL;
+                let c = &mut cells[nb];
+                c.v = seen(t, c.s & NEG != 0);
+                c.s |= TRIAL;
                 if t <= max {
                     heap.push(t, K::pack(order_bits(t), nb));
                     stats.pushes += 1;
@@ -471,37 +482,39 @@ fn run_with_heap<D: Domain + ?Sized, E: Extension, K: Key>(
 
     while let Some(key) = heap.pop() {
         let node = key.node();
-        let st = state[node];
+        let st = cells[node].s;
         if st & KNOWN != 0 {
             continue;
         }
         let neg = st & NEG != 0;
-        if key.bits() != order_bits(seen(values[node], neg)) {
+        if key.bits() != order_bits(seen(cells[node].v, neg)) {
             continue; // stale: the value changed after this entry was pushed
         }
-        state[node] = (st & !STATUS) | KNOWN;
+        cells[node].s = (st & !STATUS) | KNOWN;
         stats.accepted += 1;
         if E::ACTIVE {
-            if let Some(up) = solve(domain, values, state, node, second, h) {
+            if let Some(up) = solve(domain, cells, node, second, h) {
                 let (upwind, n) = up.upwind();
                 extension.extend(node, &upwind[..n]);
             }
         }
         for nb in domain.neighbors(node).into_iter().flatten() {
-            let s = state[nb];
+            let Cell { v: nv, s } = cells[nb];
             if s & KNOWN != 0 {
                 continue;
             }
-            let Some(up) = solve(domain, values, state, nb, second, h) else {
+            let Some(up) = solve(domain, cells, nb, second, h) else {
                 continue;
             };
             let t = up.value as f32;
             let nneg = s & NEG != 0;
-            if s & TRIAL != 0 && seen(values[nb], nneg).to_bits() == t.to_bits() {
+            if s & TRIAL != 0 && seen(nv, nneg).to_bits() == t.to_bits() {
                 continue;
             }
-            values[nb] = seen(t, nneg);
-            state[nb] = s | TRIAL;
+            cells[nb] = Cell {
+                v: seen(t, nneg),
+                s: s | TRIAL,
+            };
             if t <= max {
                 heap.push(t, K::pack(order_bits(t), nb));
                 stats.pushes += 1;
@@ -510,10 +523,12 @@ fn run_with_heap<D: Domain + ?Sized, E: Extension, K: Key>(
     }
 
     let far = options.far_value;
-    for (v, &s) in values.iter_mut().zip(state.iter()) {
-        if s & KNOWN == 0 {
-            *v = seen(far, s & NEG != 0);
-        }
+    for (v, c) in values.iter_mut().zip(cells.iter()) {
+        *v = if c.s & KNOWN == 0 {
+            seen(far, c.s & NEG != 0)
+        } else {
+            c.v
+        };
     }
     stats
 }
@@ -522,6 +537,14 @@ fn run_with_heap<D: Domain + ?Sized, E: Extension, K: Key>(
 mod tests {
     use super::*;
     use crate::DenseGrid;
+
+    fn cells(values: &[f32], state: &[u8]) -> Vec<Cell> {
+        values
+            .iter()
+            .zip(state)
+            .map(|(&v, &s)| Cell { v, s })
+            .collect()
+    }
 
     #[test]
     fn order_bits_is_monotone() {
@@ -566,29 +589,29 @@ mod tests {
         };
         // One term.
         set(&mut values, &mut state, [0, 1, 1], 0.0);
-        let up = solve(&g, &values, &state, 13, false, h).unwrap();
+        let up = solve(&g, &cells(&values, &state), 13, false, h).unwrap();
         assert_eq!(up.value, 1.0);
         // Two equal terms: a + h/sqrt(2).
         set(&mut values, &mut state, [1, 0, 1], 0.0);
-        let up = solve(&g, &values, &state, 13, false, h).unwrap();
+        let up = solve(&g, &cells(&values, &state), 13, false, h).unwrap();
         assert!((up.value - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-12);
         // Three equal terms: a + h/sqrt(3).
         set(&mut values, &mut state, [1, 1, 0], 0.0);
-        let up = solve(&g, &values, &state, 13, false, h).unwrap();
+        let up = solve(&g, &cells(&values, &state), 13, false, h).unwrap();
         assert!((up.value - 1.0 / 3f64.sqrt()).abs() < 1e-12);
         // A far neighbour is not used: a2 - a1 > h.
         set(&mut values, &mut state, [1, 0, 1], 5.0);
         set(&mut values, &mut state, [1, 1, 0], 5.0);
-        let up = solve(&g, &values, &state, 13, false, h).unwrap();
+        let up = solve(&g, &cells(&values, &state), 13, false, h).unwrap();
         assert_eq!(up.value, 1.0);
         assert_eq!(up.used, 1);
         // Two terms, unequal: (0.5 + sqrt(2 - 0.25)) / 2 for a = 0, 0.5.
         set(&mut values, &mut state, [1, 0, 1], 0.5);
-        let up = solve(&g, &values, &state, 13, false, h).unwrap();
+        let up = solve(&g, &cells(&values, &state), 13, false, h).unwrap();
         assert!((up.value - 0.5 * (0.5 + 1.75f64.sqrt())).abs() < 1e-12);
         // The smaller of the two neighbours on an axis is used.
         set(&mut values, &mut state, [2, 1, 1], -1.0);
-        let up = solve(&g, &values, &state, 13, false, h).unwrap();
+        let up = solve(&g, &cells(&values, &state), 13, false, h).unwrap();
         assert_eq!(up.value, 0.0);
     }
 
@@ -598,11 +621,11 @@ mod tests {
         let g = DenseGrid::new([3, 1, 1]);
         let values = vec![1.0f32, 2.0, 0.0];
         let state = vec![KNOWN, KNOWN, 0];
-        let up = solve(&g, &values, &state, 2, true, 1.0).unwrap();
+        let up = solve(&g, &cells(&values, &state), 2, true, 1.0).unwrap();
         assert!((up.value - 3.0).abs() < 1e-12);
         // Not monotone (T2 > T1): falls back to first order.
         let values = vec![2.5f32, 2.0, 0.0];
-        let up = solve(&g, &values, &state, 2, true, 1.0).unwrap();
+        let up = solve(&g, &cells(&values, &state), 2, true, 1.0).unwrap();
         assert!((up.value - 3.0).abs() < 1e-12);
         assert_eq!(up.terms[0].sqrt_alpha, 1.0);
     }
