@@ -7,8 +7,8 @@ use fast_marching::{InitMethod, Options, Order};
 use rayon::prelude::*;
 
 use super::LevelSet;
-use crate::grid::ops::{block_values, pack_leaf};
-use crate::grid::{Grid, LEAF_SIZE, Leaf, SparseDomain, TileLevel};
+use super::blocks::{LeafOut, Sources, march_blocks, pack_output};
+use crate::grid::{Grid, LEAF_SIZE, SparseDomain, TileLevel};
 use crate::progress::{NoProgress, Progress};
 use crate::sample::Sampled;
 
@@ -122,76 +122,28 @@ fn narrow_band_grids(
     progress: &dyn Progress,
 ) -> LevelSet {
     let bg = (band * h) as f32;
-    let n = phi.linear_len();
-    let mut values = vec![0.0f32; n];
-    let mut col = vec![[0.0f32; 3]; n];
-    let mut prt = vec![0i32; n];
-    // The sampler's attribute grids share φ₀'s leaf layout: copy leaf by leaf; others are
+    // The sampler's attribute grids share φ₀'s leaf layout: copied leaf by leaf; others are
     // read at φ₀'s leaf origins.
     let same = |g_len: usize, origin_of: &(dyn Fn(usize) -> glam::IVec3 + Sync)| {
         g_len == phi.leaf_count() && (0..g_len).all(|li| origin_of(li) == phi.leaf(li).origin())
     };
-    let color_same = same(color.leaf_count(), &|li| color.leaf(li).origin());
-    let part_same = same(part.leaf_count(), &|li| part.leaf(li).origin());
-    values
-        .par_chunks_mut(LEAF_SIZE)
-        .zip(col.par_chunks_mut(LEAF_SIZE))
-        .zip(prt.par_chunks_mut(LEAF_SIZE))
-        .enumerate()
-        .for_each(|(li, ((v, c), p))| {
-            let origin = phi.leaf(li).origin();
-            v.copy_from_slice(phi.leaf(li).values());
-            if color_same {
-                c.copy_from_slice(color.leaf(li).values());
-            } else {
-                c.copy_from_slice(&block_values(color, origin));
-            }
-            if part_same {
-                p.copy_from_slice(part.leaf(li).values());
-            } else {
-                p.copy_from_slice(&block_values(part, origin));
-            }
-        });
+    let src = Sources {
+        phi,
+        color,
+        part,
+        color_same: same(color.leaf_count(), &|li| color.leaf(li).origin()),
+        part_same: same(part.leaf_count(), &|li| part.leaf(li).origin()),
+    };
     let fm = Options::new(h as f32)
         .with_order(opts.order)
         .with_max_distance(bg)
         .with_far_value(bg)
         .with_init(InitMethod::CrossingsAndSlopes);
-    if opts.blocked {
-        super::blocks::redistance_blocks(
-            phi,
-            super::blocks::Arrays {
-                phi: &mut values,
-                color: &mut col,
-                part: &mut prt,
-            },
-            &fm,
-            only,
-            progress,
-        );
+    let leaves: Vec<(usize, LeafOut)> = if opts.blocked {
+        march_blocks(&src, &fm, bg, only, progress)
     } else {
-        progress.start("level set", 1);
-        let domain = SparseDomain::new(phi);
-        fast_marching::redistance_with(&domain, &mut values, &fm, (&mut col[..], &mut prt[..]));
-        progress.inc(1);
-        progress.finish();
-    }
-    // Back into leaves: active where |φ| < band·h; others ±background.
-    let leaves: Vec<(Option<Box<Leaf<f32>>>, bool)> = (0..phi.leaf_count())
-        .into_par_iter()
-        .map(|li| {
-            let origin = phi.leaf(li).origin();
-            if only.is_some_and(|b| !b.contains(&crate::grid::internal16_origin(origin))) {
-                return (None, false);
-            }
-            match pack_leaf(&values[li * LEAF_SIZE..(li + 1) * LEAF_SIZE], bg) {
-                (Some(vals), mask, _) => {
-                    (Some(Box::new(Leaf::from_parts(origin, vals, mask))), false)
-                }
-                (None, _, inside) => (None, inside),
-            }
-        })
-        .collect();
+        global_march(&src, &fm, bg, progress)
+    };
     let mut surface = Grid::new(bg);
     let mut color_out = Grid::new([0.0f32; 3]);
     let mut part_out = Grid::new(0i32);
@@ -206,36 +158,56 @@ fn narrow_band_grids(
             }
         }
     }
-    for (li, (leaf, inside)) in leaves.into_iter().enumerate() {
-        let origin = phi.leaf(li).origin();
+    for (li, leaf) in leaves {
         match leaf {
-            Some(l) => {
-                let mask = *l.value_mask();
-                surface.insert_leaf(l);
-                let mut cv = [[0.0f32; 3]; LEAF_SIZE];
-                let mut pv = [0i32; LEAF_SIZE];
-                cv.copy_from_slice(&col[li * LEAF_SIZE..(li + 1) * LEAF_SIZE]);
-                pv.copy_from_slice(&prt[li * LEAF_SIZE..(li + 1) * LEAF_SIZE]);
-                for k in 0..LEAF_SIZE {
-                    if !mask.is_on(k) {
-                        cv[k] = [0.0; 3];
-                        pv[k] = 0;
-                    }
-                }
-                color_out.insert_leaf(Box::new(Leaf::from_parts(origin, cv, mask)));
-                part_out.insert_leaf(Box::new(Leaf::from_parts(origin, pv, mask)));
+            LeafOut::Active(s, c, p) => {
+                surface.insert_leaf(s);
+                color_out.insert_leaf(c);
+                part_out.insert_leaf(p);
             }
-            None if inside => surface.set_tile(TileLevel::Tile8, origin, -bg, false),
-            None => {}
+            LeafOut::Inside => {
+                surface.set_tile(TileLevel::Tile8, phi.leaf(li).origin(), -bg, false)
+            }
+            LeafOut::Empty => {}
         }
     }
     LevelSet::at_origin_unchecked(surface, color_out, part_out, h, bg as f64 / h)
+}
+
+/// One march over every leaf of `src.phi` (no halo, serial), packed leaf by leaf.
+fn global_march(
+    src: &Sources<'_>,
+    fm: &Options,
+    bg: f32,
+    progress: &dyn Progress,
+) -> Vec<(usize, LeafOut)> {
+    let phi = src.phi;
+    let n = phi.linear_len();
+    let mut values = Vec::with_capacity(n);
+    let mut attrs = Vec::with_capacity(n);
+    for li in 0..phi.leaf_count() {
+        src.gather(li, &mut values, &mut attrs);
+    }
+    progress.start("level set", 1);
+    let domain = SparseDomain::new(phi);
+    fast_marching::redistance_with(&domain, &mut values, fm, &mut attrs[..]);
+    progress.inc(1);
+    progress.finish();
+    (0..phi.leaf_count())
+        .into_par_iter()
+        .map(|li| {
+            let r = li * LEAF_SIZE..(li + 1) * LEAF_SIZE;
+            let o = phi.leaf(li).origin();
+            (li, pack_output(o, &values[r.clone()], &attrs[r], bg))
+        })
+        .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::blobtree::Model;
+    use crate::grid::Leaf;
     use crate::sample::{SampleOptions, sample};
 
     /// A φ₀ grid made outside the sampler (φ₀ = |x|² − R², not a distance, in leaves around
