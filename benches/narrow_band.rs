@@ -13,15 +13,9 @@ use whorl::blobtree::Model;
 use whorl::ops::{NarrowBandOptions, narrow_band_of_grids};
 use whorl::sample::{SampleOptions, sample};
 
-/// CPU seconds (user + system) of this process so far, from `/proc/self/stat` (clock ticks
-/// of 1/100 s).
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
-    (tick(11) + tick(12)) / 100.0
-}
+#[path = "util/cpu.rs"]
+mod cpu;
+use cpu::cpu_seconds;
 
 /// The load average over the last minute.
 fn load() -> String {

@@ -25,17 +25,9 @@ use whorl::io::vdb::{self, Compression, WriteOptions};
 use whorl::mesh::{MeshAttributes, MeshOptions};
 use whorl::ops::{NarrowBandOptions, narrow_band_of_grids};
 
-/// CPU seconds (user + system) of this process so far, from `/proc/self/stat` (clock ticks
-/// of 1/100 s).
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    // Fields after the command name (which is in parentheses and may hold spaces).
-    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
-    // utime and stime are fields 14 and 15 of the line, 12 and 13 after the name.
-    (tick(11) + tick(12)) / 100.0
-}
+#[path = "util/cpu.rs"]
+mod cpu;
+use cpu::cpu_seconds;
 
 /// Wall and CPU seconds of the fastest of `repeat` runs.
 #[derive(Clone, Copy)]
