@@ -225,7 +225,7 @@ pub const FIGURES: &[Figure] = &[
         caption: "Axial rows of 5-6 spines on the canal: straight (a), each randomly bent 3-9 degrees 1-3 times (b).",
         panels: &["fig-10.9-straight", "fig-10.9-bent"],
         labels: &["straight", "bent"],
-        aspect: 1.0,
+        aspect: 1.5,
         view: (8.0, 5.0),
         scale: 1,
     },

@@ -7,8 +7,9 @@
 //!   narrower than a fifth of the body whorl's diameter 2(R + D) at θ_end, and it is about as long as spire and body
 //!   whorl together (between 0.6 and 1.5 times H(θ_end) + D(θ_end));
 //! * the aperture, measured on level sets in the plane of the lip: the opening (inside the
-//!   uncut body, outside the finished shell) is taller (along the axis) than wide, and the
-//!   inside wall narrows it (ignored: the model's opening is not yet an oval taller than wide);
+//!   uncut body, outside the finished shell) is taller (along the axis) than wide by 1.3×,
+//!   "smallish" (narrower than 1.6 D, the tube being 2 D across), and the inside wall
+//!   narrows it by more than a tenth;
 //! * the apex is closed: on the axis just below the tip the shell is solid;
 //! * `whorl figures` writes 10.1, 10.2, 10.4–10.13b (with 10.12), each panel of a multi-panel
 //!   figure differs from its neighbour in more than 2% of its pixels, and the 10.12 swatches
@@ -133,7 +134,6 @@ fn opening_extent(uncut: &LevelSet, shell: &LevelSet, p: &MurexParams) -> (f64, 
 }
 
 #[test]
-#[ignore = "not yet an oval: the opening measures 2.82 D wide, 3.24 D tall"]
 fn the_aperture_is_an_oval_taller_than_wide() {
     let p = no_spines();
     // The last whorl's sections (as in Fig 10.11), uncut, cut, cut + inside wall.
@@ -207,7 +207,7 @@ fn figures_show_their_steps() {
         ("10.6", 2, 1.0),
         ("10.7", 3, 1.0),
         ("10.8", 3, 1.0),
-        ("10.9", 2, 1.0),
+        ("10.9", 2, 1.5),
         ("10.10", 3, 1.0),
         ("10.11", 2, 1.0),
         ("10.12", 4, 1.0),

@@ -3,6 +3,7 @@
 
 use super::body::{generating_surface, section_angle, whorl_section};
 use super::canal::canal_line_as;
+use super::cavity::hollow;
 use super::params::MurexParams;
 use super::{color, part};
 use crate::blobtree::{Invalid, Node};
@@ -101,38 +102,52 @@ pub fn body_with_opening(p: &MurexParams, body: Node) -> Result<Node, Invalid> {
     Ok(Node::difference(vec![body, aperture(p)?]))
 }
 
-/// B_insidewall: a smooth plate (blended ellipsoids, thin toward the previous whorl) lining
-/// the parietal side of the opening, at the last `inside_wall_count` instances of the last
-/// section, `inside_wall_reach` of the way toward the previous whorl's centre. It evens out
-/// the bite the previous whorl takes out of the round opening, so the aperture reads as an
-/// oval (§10.4.5; the chapter gives no construction, this one is ours). `None` for a count of 0.
+/// B_insidewall: the inner (parietal) lip that makes the opening oval (§10.4.5, eq 10.21;
+/// the chapter gives no construction, this one is ours). A plate of blended ellipsoids, one
+/// at each of the last `inside_wall_count` instances of the last section (semi-axes
+/// `inside_wall_size`, centred at `inside_wall_center` of the section frame, on the axis
+/// side of the tube), intersected with that section's own tube (B_g's point and canal line,
+/// eq 10.9, at the same instances), so the wall fills the axis side of the opening and the
+/// start of the canal's bore but never stands outside the shell. What the aperture removed
+/// and the wall does not give back is the opening: bounded by the outer lip on the outside
+/// and the plate's curved face on the axis side, it is an oval taller (along the axis) than
+/// wide, as the chapter's "smallish, oval aperture". `None` for a count of 0.
 pub fn inside_wall(p: &MurexParams) -> Result<Option<Node>, Invalid> {
     if p.inside_wall_count == 0 {
         return Ok(None);
     }
     let s = p.spiral();
-    let off = s.previous_whorl_offset();
-    let psi = off.y.atan2(off.x).to_degrees();
-    let at = off * p.inside_wall_reach;
+    let (id, rgb) = (part::INSIDE_WALL, color::INSIDE_WALL);
+    let [cx, cy] = p.inside_wall_center;
     let plate = Node::point([0.0; 3], 1.0)
-        .with_part(part::INSIDE_WALL)
-        .with_color(color::INSIDE_WALL)
+        .with_part(id)
+        .with_color(rgb)
         .try_scale(p.inside_wall_size)?
-        .try_rotate(psi, [0.0, 0.0, 1.0])?
-        .try_translate(at.to_array())?;
+        .try_translate([cx, cy, 0.0])?;
+    let tube = Node::blend(vec![
+        Node::try_point([0.0; 3], p.g_point_radius)?
+            .with_part(id)
+            .with_color(rgb),
+        canal_line_as(p, 1.0, 1.0, id, rgb)?,
+    ]);
     let first = p.g_count.saturating_sub(p.inside_wall_count) + 1;
-    Ok(Some(Node::blend(
-        (first..=p.g_count)
-            .map(|i| s.place(plate.clone(), aperture_angle(p, i)))
-            .collect::<Result<_, _>>()?,
-    )))
+    let at = |n: &Node| -> Result<Node, Invalid> {
+        Ok(Node::blend(
+            (first..=p.g_count)
+                .map(|i| s.place(n.clone(), aperture_angle(p, i)))
+                .collect::<Result<_, _>>()?,
+        ))
+    };
+    Ok(Some(Node::intersection(vec![at(&plate)?, at(&tube)?])))
 }
 
-/// (B_body − B_aperture) ∪ B_insidewall (eq 10.21).
+/// (B_body − B_aperture) ∪ B_insidewall (eq 10.21). With `wall` set (a hollow body) the
+/// inside wall is hollowed by the same cavity ([`hollow`]), so it narrows the opening in
+/// the shell's wall but never fills the cavity behind it.
 pub fn body_with_aperture(p: &MurexParams, body: Node) -> Result<Node, Invalid> {
     let cut = body_with_opening(p, body)?;
     Ok(match inside_wall(p)? {
-        Some(wall) => Node::union(vec![cut, wall]),
+        Some(wall) => Node::union(vec![cut, hollow(p, wall)?]),
         None => cut,
     })
 }

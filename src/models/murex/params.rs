@@ -26,7 +26,8 @@
 //! | `ridge_ring_radius`, `ridge_radius` | 1.05, 0.35 | 1.2, 0.3 | the ridge crest now stands 0.5 D above the tube (was 0.4 D, mostly swallowed by the blend) |
 //! | `axial_span`, `axial_sizes`, `axial_radius` | [0.3, 0.9], [2.2, 1.0], 0.2 | [0.42, 0.88], [1.9, 0.8], 0.24 | rows on the straight canal below the body; shorter, stouter spines that do not turn the canal into a comb |
 //! | `aperture_cone_radius`, `aperture_cone_round` | 0.5, 0.15 | 0.8, 0.2 | neighbouring instances' cones (≈ 0.9 D apart at their bases) overlap and form the wall of Fig 10.10 (b) |
-//! | `inside_wall_*` | see below | | the inside wall makes the opening oval (taller than wide, `tests/figures.rs`) |
+//! | `inside_wall_reach` → `inside_wall_center` | 0.45 of the way to the previous whorl | (−1.6, 0.6) | the old plate lay against the previous whorl and changed about 600 pixels of Fig 10.11 (the opening measured 2.82 D wide, 3.24 D tall, its width mostly the canal's bore running off toward the axis in the plane of the lip). The wall is now the parietal lip: centred on the axis side of the tube, a little toward the canal, so its curved face (its right edge, at x ≈ −0.55) bounds the opening on the axis side and it closes the bore's start |
+//! | `inside_wall_size` | (0.18, 0.9, 0.9), turned toward the previous whorl | (1.05, 1.8, 0.9) in the section frame | semi-axes (toward the axis, along the axis, along the spiral): 1.8 along the axis covers the tube's whole height (2 D) and the bore down to the window of the measurement; along the spiral 0.9 D against the instances' spacing of ≈ 1.2 D blends the four into one plate. Intersected with the tube, it never stands outside the shell. The opening is then 1.2 D wide, 2.0 D tall (field evaluated in the lip plane, 0.1 D steps), `tests/figures.rs` measures it on the level set |
 //!
 //! The protoconch ([`super::protoconch`], no parameter) closes the spire's tip.
 //!
@@ -166,11 +167,11 @@ pub struct MurexParams {
 
     /// Instances of the inside wall (eq 10.21), at the last instances of the aperture.
     pub inside_wall_count: usize,
-    /// Where the inside wall lies: this fraction of the way from the section centre toward
-    /// the previous whorl's centre (the parietal side of the aperture).
-    pub inside_wall_reach: f64,
-    /// Semi-axes of one inside-wall ellipsoid: (thickness toward the previous whorl, width
-    /// around the cross-section, length along the spiral).
+    /// The centre (x, y) of one inside-wall ellipsoid in the section frame (units of D): on
+    /// the axis side (x < 0) of the tube, where the parietal lip lies.
+    pub inside_wall_center: [f64; 2],
+    /// Semi-axes of one inside-wall ellipsoid in the section frame: (toward the axis, along
+    /// the axis, along the spiral).
     pub inside_wall_size: [f64; 3],
 
     /// Apply the four shell textures of §10.5 (eq 10.22–10.23; `blobtree::shell_textures`).
@@ -258,8 +259,8 @@ impl Default for MurexParams {
             aperture_cone_round: 0.2,
 
             inside_wall_count: 4,
-            inside_wall_reach: 0.45,
-            inside_wall_size: [0.18, 0.9, 0.9],
+            inside_wall_center: [-1.6, 0.6],
+            inside_wall_size: [1.05, 1.8, 0.9],
 
             textures: true,
             wall: None,
@@ -371,7 +372,7 @@ param_fields!(
     aperture_cone_radius,
     aperture_cone_round,
     inside_wall_count,
-    inside_wall_reach,
+    inside_wall_center,
     inside_wall_size,
     textures,
     wall,
@@ -722,7 +723,9 @@ impl MurexParams {
                 ),
             ));
         }
-        frac("inside_wall_reach", self.inside_wall_reach)?;
+        for (i, c) in self.inside_wall_center.iter().enumerate() {
+            fin(&format!("inside_wall_center[{i}]"), *c)?;
+        }
         for (i, s) in self.inside_wall_size.iter().enumerate() {
             pos(&format!("inside_wall_size[{i}]"), *s)?;
         }
