@@ -17,8 +17,9 @@
 //!   the region is too large for one), hits refined to ~10⁻³ voxel.
 //! - **Shading** (`shade`): key light (Lambert + soft specular, shadow rays with a
 //!   penumbra), fill and rim lights, sky/ground ambient darkened by ray-traced ambient
-//!   occlusion, albedo from the colour grid, normals from a smoothed gradient of φ; a quiet
-//!   gradient background. Linear RGB throughout; the PNG writer maps to sRGB.
+//!   occlusion, albedo from the colour grid (a cubic B-spline over the active voxels of the
+//!   4³ around the hit, so colour edges stored per voxel do not step along the lattice),
+//!   normals from a smoothed gradient of φ; a quiet gradient background. Linear RGB throughout; the PNG writer maps to sRGB.
 //! - **Antialiasing**, adaptive, in two passes: every pixel's centre ray gives its layers
 //!   and a first beauty (shaded with all its occlusion rays); then pixels whose centre ray
 //!   differs from a neighbour's (hit/miss, a depth jump, a turn of the normal, a shadow edge)
@@ -41,7 +42,8 @@
 //! per edge pixel in addition `samples²` camera rays, each hit with a shadow ray and
 //! `ao_samples / samples²` occlusion rays (rounded up). A ray costs one bit
 //! test per empty block it jumps (blocks grow to 4096³ away from the surface) plus a few
-//! trilinear samples per band leaf it crosses; the normal 4 samples per hit.
+//! trilinear samples per band leaf it crosses; the normal 4 samples per hit, the albedo 64
+//! colour-voxel reads per hit.
 //! [`Image::stats`] counts rays, samples and jumps by block size.
 //!
 //! # Example
@@ -737,13 +739,61 @@ fn active_corners<T: GridValue>(
     }
 }
 
+/// The cubic B-spline weights of the four voxels `floor(p) − 1 ..= floor(p) + 2` along one
+/// axis at fraction `f` ∈ [0, 1) (they sum to 1).
+#[inline]
+fn bspline_weights(f: f32) -> [f32; 4] {
+    let (f2, f3) = (f * f, f * f * f);
+    let g = 1.0 - f;
+    [
+        g * g * g / 6.0,
+        (3.0 * f3 - 6.0 * f2 + 4.0) / 6.0,
+        (-3.0 * f3 + 3.0 * f2 + 3.0 * f + 1.0) / 6.0,
+        f3 / 6.0,
+    ]
+}
+
+/// Cubic B-spline weights of the 4×4×4 voxels around `p`, restricted to active voxels:
+/// calls `visit(weight, value)` for each active one. Wider and smoother than the trilinear
+/// 2×2×2 of [`active_corners`]: a colour that steps from one voxel to the next (a texture
+/// band's edge, sampled per voxel) is reconstructed with a continuous slope, so the edge
+/// no longer follows the voxel lattice in steps.
+fn active_bspline<T: GridValue>(
+    acc: &mut Accessor<'_, T>,
+    p: Vec3A,
+    mut visit: impl FnMut(f32, T),
+) {
+    let b = p.floor();
+    let f = p - b;
+    let base = b.as_ivec3() - IVec3::ONE;
+    let (wx, wy, wz) = (
+        bspline_weights(f.x),
+        bspline_weights(f.y),
+        bspline_weights(f.z),
+    );
+    for (i, &ax) in wx.iter().enumerate() {
+        for (j, &ay) in wy.iter().enumerate() {
+            for (k, &az) in wz.iter().enumerate() {
+                let c = base + IVec3::new(i as i32, j as i32, k as i32);
+                if let Probe::Voxel { leaf, offset, .. } = acc.probe(c)
+                    && leaf.is_active(offset)
+                {
+                    visit(ax * ay * az, leaf.get(offset));
+                }
+            }
+        }
+    }
+}
+
 impl Lookups<'_> {
+    /// The albedo at `p`: the colour grid's active voxels around it, weighted by the cubic
+    /// B-spline (see [`active_bspline`]).
     fn albedo(&mut self, p: Vec3A) -> Vec3A {
         let Some(acc) = &mut self.color else {
             return Vec3A::from(DEFAULT_ALBEDO);
         };
         let (mut sum, mut wsum) = (Vec3A::ZERO, 0.0f32);
-        active_corners(acc, p, |w, c| {
+        active_bspline(acc, p, |w, c| {
             sum += Vec3A::from(c) * w;
             wsum += w;
         });
