@@ -11,8 +11,9 @@ use crate::blobtree::{ISO, Invalid, Model, Node};
 /// The rock's tree for a seed: Σ(main lump, side lumps, knobs, top knobs), squashed
 /// vertically about the main lump's centre. Side lump i sits near azimuth 2πi/K, a little
 /// below the main centre; knobs sit on the main lump's upper half (polar angle 15°–75° from
-/// the top) at random azimuths; ⌈knobs/3⌉ larger top knobs (1.6× the knob radius, polar
-/// 6°–30°) give the top relief under the anemone's foot. Positions and radii vary by ±`rock_jitter` (relative, uniform).
+/// the top) at random azimuths, centred just under the main lump's surface; ⌈knobs/3⌉ larger
+/// top knobs (1.6× the knob radius, polar 16°–40°) give the top relief under the rim of the
+/// anemone's foot. Positions and radii vary by ±`rock_jitter` (relative, uniform).
 pub fn rock(p: &AnemoneParams, seed: u64) -> Result<Node, Invalid> {
     let mut rng = rng_for(seed, ROCK_STREAM);
     let j = p.rock_jitter;
@@ -39,17 +40,20 @@ pub fn rock(p: &AnemoneParams, seed: u64) -> Result<Node, Invalid> {
     for _ in 0..p.rock_knobs {
         let a = std::f64::consts::PI * (1.0 + u());
         let polar = (45.0 + 30.0 * u()).to_radians();
-        let d = 0.9 * p.rock_radius * (1.0 + 0.5 * j * u());
+        let d = 0.95 * p.rock_radius * (1.0 + 0.5 * j * u());
         let dir = DVec3::new(polar.sin() * a.cos(), polar.cos(), polar.sin() * a.sin());
         lumps.push(stone(c + dir * d, p.rock_knob_radius * (1.0 + j * u()))?);
     }
     // Relief under the anemone's foot (on a smooth top the fit of the base, the
     // point of Fig 10.1, hardly shows): a third as many again, larger knobs near the top
-    // (polar angle 6°–30°), half of them sunk to dimples' depth so the top undulates.
+    // (polar angle 16°–40°, across the rim of the foot, which lies near 30° on the main
+    // lump, so the foot is seen draped over them), half of them sunk a little so the top
+    // undulates. Their centres sit at the lump's surface or just under it: a knob sunk
+    // deeper blends into the lump and leaves no relief.
     for i in 0..p.rock_knobs.div_ceil(3) {
         let a = std::f64::consts::PI * (1.0 + u());
-        let polar = (18.0 + 12.0 * u()).to_radians();
-        let sunk = if i % 2 == 0 { 0.85 } else { 0.95 };
+        let polar = (28.0 + 12.0 * u()).to_radians();
+        let sunk = if i % 2 == 0 { 0.92 } else { 1.0 };
         let d = sunk * p.rock_radius * (1.0 + 0.25 * j * u());
         let dir = DVec3::new(polar.sin() * a.cos(), polar.cos(), polar.sin() * a.sin());
         lumps.push(stone(
