@@ -208,7 +208,7 @@ pub const FIGURES: &[Figure] = &[
         panels: &["fig-10.7-spines", "fig-10.7-ridge", "fig-10.7-final"],
         labels: &["spines", "+ ridge", "shaped, (+)3"],
         aspect: 1.0,
-        view: (60.0, 20.0),
+        view: (15.0, 20.0),
         scale: 1,
     },
     Figure {

@@ -1,6 +1,9 @@
 //! The sea anemone on its rock: the base follows the rock (no gap, no
 //! penetration, checked along the rock surface under the base) and the tentacles follow the
 //! golden-angle phyllotaxis (measured on the grid against θ_n = n·π(3 − √5), r_n = c√n).
+//! The rock has relief under the base (the point of Fig. 10.1: a base fitted to a flat
+//! pebble shows no fit): on the vertical lines through the foot, the rock's top varies in
+//! height by more than the foot's half thickness (a smooth lump would vary by less).
 
 use std::f64::consts::{PI, TAU};
 
@@ -55,6 +58,40 @@ fn build(res: u32) -> (AnemoneScene, ContactBuild) {
     )
     .unwrap();
     (scene, b)
+}
+
+#[test]
+fn the_rock_has_relief_under_the_base() {
+    let p = AnemoneParams::default();
+    let s = builtin_scene(1);
+    let rock = whorl::blobtree::Model::compile(&s.pair.b).unwrap();
+    let heights: Vec<f64> = s
+        .footprint
+        .iter()
+        .map(|&[x, z]| {
+            whorl::models::anemone::surface_height(&rock, x, z, 2.0, -3.0, 1e-3)
+                .expect("rock under the foot")
+        })
+        .collect();
+    let lo = heights.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = heights.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    eprintln!(
+        "rock top under the foot: {lo:.3} .. {hi:.3} ({} lines)",
+        heights.len()
+    );
+    // A smooth main lump alone (visible radius R = rock_radius, squashed by rock_squash)
+    // drops by squash·(R − √(R² − r²)) from its top to the foot's rim r = foot_radius:
+    // 0.056 for the defaults. The knobs must add relief beyond that, to more than the foot's
+    // half thickness (the pedal disc's visible radius, 0.08).
+    let (r, rr) = (p.rock_radius, p.foot_radius);
+    let smooth = p.rock_squash * (r - (r * r - rr * rr).sqrt());
+    assert!(smooth < p.foot_thickness);
+    assert!(
+        hi - lo > p.foot_thickness,
+        "relief {:.3} under a foot of half thickness {:.3} (a smooth lump: {smooth:.3})",
+        hi - lo,
+        p.foot_thickness
+    );
 }
 
 /// Smallest angular distance between two azimuths.

@@ -76,7 +76,7 @@ pub struct AnemoneParams {
     pub rock_lump_radius: f64,
     /// Number of small knobs scattered over the main lump's upper half. Default 14.
     pub rock_knobs: usize,
-    /// Visible radius of a knob. Default 0.13 (a knob of 0.1 centred inside the main lump
+    /// Visible radius of a knob. Default 0.18 (knobs of 0.1 centred inside the main lump
     /// blended into it and left no visible relief).
     pub rock_knob_radius: f64,
     /// Vertical squash of the whole rock (a scale on y about the main lump's centre).
@@ -113,7 +113,7 @@ impl Default for AnemoneParams {
             rock_spread: 0.75,
             rock_lump_radius: 0.42,
             rock_knobs: 14,
-            rock_knob_radius: 0.13,
+            rock_knob_radius: 0.18,
             rock_squash: 0.7,
             rock_jitter: 0.2,
         }

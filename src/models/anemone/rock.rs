@@ -12,7 +12,7 @@ use crate::blobtree::{ISO, Invalid, Model, Node};
 /// vertically about the main lump's centre. Side lump i sits near azimuth 2πi/K, a little
 /// below the main centre; knobs sit on the main lump's upper half (polar angle 15°–75° from
 /// the top) at random azimuths, centred just under the main lump's surface; ⌈knobs/3⌉ larger
-/// top knobs (1.6× the knob radius, polar 16°–40°) give the top relief under the rim of the
+/// top knobs (1.3× the knob radius, polar 16°–40°) give the top relief under the rim of the
 /// anemone's foot. Positions and radii vary by ±`rock_jitter` (relative, uniform).
 pub fn rock(p: &AnemoneParams, seed: u64) -> Result<Node, Invalid> {
     let mut rng = rng_for(seed, ROCK_STREAM);
@@ -58,7 +58,7 @@ pub fn rock(p: &AnemoneParams, seed: u64) -> Result<Node, Invalid> {
         let dir = DVec3::new(polar.sin() * a.cos(), polar.cos(), polar.sin() * a.sin());
         lumps.push(stone(
             c + dir * d,
-            1.6 * p.rock_knob_radius * (1.0 + j * u()),
+            1.3 * p.rock_knob_radius * (1.0 + j * u()),
         )?);
     }
     Node::blend(lumps)
