@@ -43,13 +43,20 @@ impl Model {
 
     /// Per instruction of `program`, the interval and local Lipschitz constant over `b`.
     pub fn bounds_detailed(&self, program: &Program, b: &Aabb) -> Vec<Bound> {
-        let mut ev = Evaluator::new();
         let mut centre = Vec::with_capacity(program.len());
         let c = b.center();
         let h = b.half_diagonal();
         let lipschitz_ok = h.is_finite() && c.is_finite();
         if lipschitz_ok {
-            ev.run_recording(self, program, c, &mut centre);
+            // One evaluator per thread: the sampler bounds every cell, and a fresh evaluator
+            // allocated its buffers each time (the values do not depend on the scratch).
+            thread_local! {
+                static SCRATCH: std::cell::RefCell<Evaluator> = Default::default();
+            }
+            SCRATCH.with(|ev| match ev.try_borrow_mut() {
+                Ok(mut ev) => ev.run_recording(self, program, c, &mut centre),
+                Err(_) => Evaluator::new().run_recording(self, program, c, &mut centre),
+            });
         }
         // Per slot, two enclosures of the query region: a box and a ball (a ball maps to a
         // ball under rotations, so chains of rotated warps do not inflate it), and a bound on

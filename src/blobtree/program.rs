@@ -199,14 +199,19 @@ impl Program {
 
     /// [`Program::prune`] with the per-instruction intervals already computed on the box.
     pub fn prune_with(&self, model: &Model, bounds: &[Interval]) -> Program {
-        let mut out = Program::default();
+        // Room for every instruction up front: a pruned program is built once per sampler
+        // cell, and growing its vectors push by push was a large part of its cost.
+        let mut out = Program {
+            instrs: Vec::with_capacity(self.instrs.len()),
+            ..Program::default()
+        };
         // One entry per value on the stack: where its instructions start in `out.instrs`.
         struct Frag {
             start: usize,
             iv: Interval,
             konst: bool,
         }
-        let mut stack: Vec<Frag> = Vec::new();
+        let mut stack: Vec<Frag> = Vec::with_capacity(self.max_stack.max(1));
         let mut keep: Vec<bool> = Vec::new();
         for (idx, ins) in self.instrs.iter().enumerate() {
             let iv = bounds[idx];
@@ -457,6 +462,10 @@ impl Program {
             });
         }
         debug_assert_eq!(stack.len(), 1);
+        // Pruned programs are kept per leaf while a cell is sampled: no room left unused.
+        if out.instrs.len() < out.instrs.capacity() / 2 {
+            out.instrs.shrink_to_fit();
+        }
         out.finish(model);
         out
     }
