@@ -71,7 +71,7 @@ mod tests {
             let n = Node::point(q.to_array(), 0.1);
             let m = Model::compile(&super::super::upright(n, end).unwrap()).unwrap();
             let b = m.support();
-            let c = (DVec3::from(b.min.as_dvec3()) + DVec3::from(b.max.as_dvec3())) * 0.5;
+            let c = (b.min.as_dvec3() + b.max.as_dvec3()) * 0.5;
             let want = upright_rotation(end) * q;
             assert!((c - want).length() < 1e-4, "end {end}: {c} against {want}");
         }
