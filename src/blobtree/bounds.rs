@@ -15,6 +15,9 @@ use super::interval::{Aabb, Interval, rounding_margin};
 use super::model::Model;
 use super::program::{Op, Program};
 
+/// The most pieces a warp's image of a box is cut into (see [`super::warp::Warp::inverse_pieces`]).
+const MAX_PIECES: usize = 8;
+
 /// An interval with the local Lipschitz constant of the same node on the same box.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bound {
@@ -60,6 +63,11 @@ impl Model {
         boxes.push(*b);
         balls.push((c, h));
         jac.push(1.0f32);
+        // Per slot, a range of `pieces`: boxes whose union also encloses the region, where one
+        // box is loose (a twist far from its axis).
+        let mut pieces: Vec<Aabb> = Vec::new();
+        let mut piece_range: Vec<(u32, u32)> = Vec::with_capacity(program.slot_count());
+        piece_range.push((0, 0));
         for sr in &program.spaces {
             let sp = &self.spaces[sr.space as usize];
             let p = sr.parent as usize;
@@ -80,6 +88,21 @@ impl Model {
                     jac.push(jac[p] * sp.pre_norm * sp.global_jacobian);
                 }
             }
+            let start = pieces.len();
+            let n = sp.warp.inverse_pieces(&pre, MAX_PIECES, &mut pieces);
+            let slot = boxes.len() - 1;
+            if n > 0 {
+                // Each piece encloses its part of the image, and so does the slot's box.
+                let mut union = Aabb::EMPTY;
+                for pc in &mut pieces[start..] {
+                    *pc = pc.intersection(&boxes[slot]);
+                    union = union.union(pc);
+                }
+                if !union.is_empty() {
+                    boxes[slot] = boxes[slot].intersection(&union);
+                }
+            }
+            piece_range.push((start as u32, pieces.len() as u32));
         }
         let mut stack: Vec<Bound> = Vec::with_capacity(program.max_stack());
         let mut out = Vec::with_capacity(program.len());
@@ -104,9 +127,33 @@ impl Model {
                         let lr = br * pr.local_norm;
                         let dc = pr.shape.distance(lc);
                         dmin = dmin.max(dc - lr);
-                        dmax = dmax.min(dc + lr).max(dmin);
+                        dmax = dmax.min(dc + lr);
+                        let (p0, p1) = piece_range[slot as usize];
+                        if p1 > p0 {
+                            let (lo, hi) = pieces[p0 as usize..p1 as usize]
+                                .iter()
+                                .filter(|pc| !pc.is_empty())
+                                .map(|pc| pr.shape.distance_range(&pc.transformed(&pr.to_local)))
+                                .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), (lo, hi)| {
+                                    (a.min(lo), b.max(hi))
+                                });
+                            if lo <= hi {
+                                dmin = dmin.max(lo);
+                                dmax = dmax.min(hi);
+                            }
+                        }
+                        let dmax = dmax.max(dmin);
                         let mag = lb.min.abs().max(lb.max.abs()).max_element();
-                        let eps = 2.0 * rounding_margin(mag.max(pr.scale));
+                        let mut scale = mag.max(pr.scale);
+                        // An identity `to_local` maps points exactly (products by 1 and 0,
+                        // sums with 0), so the ball's centre and the box are exact and only
+                        // the shape's own rounding is left.
+                        if pr.to_local == glam::Affine3A::IDENTITY {
+                            if let Some(a) = pr.shape.anchored_scale(&lb) {
+                                scale = scale.min(a.max(1.0));
+                            }
+                        }
+                        let eps = 2.0 * rounding_margin(scale);
                         let (dmin, dmax) = ((dmin - eps).max(0.0), dmax + eps);
                         if dmin >= pr.r {
                             Bound {

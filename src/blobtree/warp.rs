@@ -239,6 +239,131 @@ impl Warp {
         }
     }
 
+    /// Boxes whose union encloses D⁻¹(b), tighter than [`Warp::inverse_box`] where one box is
+    /// loose, appended to `out`; the number appended (0 for warps without pieces).
+    ///
+    /// A twist keeps a point's height y and its distance r from the axis and turns it by k·y,
+    /// so the image of `b` lies in the sectors {r ∈ [r_min, r_max], θ ∈ [θ_lo + k·y_a,
+    /// θ_hi + k·y_b], y ∈ [y_a, y_b]} over slices [y_a, y_b] of the box's height, (θ_lo, θ_hi)
+    /// the angles of its xz-rectangle. Far from the axis a single box of the image is loose
+    /// (the Jacobian grows as 1 + |k|·r); a few slices follow its helical shape, each piece the
+    /// box of one sector (the whole annulus once a sector's angle reaches a turn). At most
+    /// `max` pieces.
+    pub fn inverse_pieces(&self, b: &Aabb, max: usize, out: &mut Vec<Aabb>) -> usize {
+        let Warp::Twist { k } = *self else {
+            return 0;
+        };
+        if b.is_empty() || max == 0 || !b.min.is_finite() || !b.max.is_finite() {
+            return 0;
+        }
+        let (x0, x1, z0, z1) = (
+            b.min.x as f64,
+            b.max.x as f64,
+            b.min.z as f64,
+            b.max.z as f64,
+        );
+        let near = |lo: f64, hi: f64| {
+            if lo > 0.0 {
+                lo
+            } else if hi < 0.0 {
+                -hi
+            } else {
+                0.0
+            }
+        };
+        let r_min = near(x0, x1).hypot(near(z0, z1));
+        let corners = [(x0, z0), (x0, z1), (x1, z0), (x1, z1)];
+        let r_max = corners
+            .iter()
+            .map(|&(x, z)| x.hypot(z))
+            .fold(0.0f64, f64::max);
+        // The angles of the rectangle about the axis, relative to its centre's direction (less
+        // than a half turn apart, since the rectangle does not hold the axis).
+        let full = std::f64::consts::TAU;
+        let flat = if r_min > 1e-9 * r_max {
+            let (xc, zc) = (0.5 * (x0 + x1), 0.5 * (z0 + z1));
+            let tc = zc.atan2(xc);
+            let (lo, hi) =
+                corners
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(x, z)| {
+                        let d = (xc * z - zc * x).atan2(xc * x + zc * z);
+                        (lo.min(d), hi.max(d))
+                    });
+            Some((tc + lo - 1e-9, tc + hi + 1e-9))
+        } else {
+            None
+        };
+        let (y0, y1) = (b.min.y, b.max.y);
+        let kk = k.abs() as f64;
+        let hd = b.half_diagonal().max(f32::MIN_POSITIVE) as f64;
+        // Slices so that each turns by about the box's own size at r_max.
+        let want = (kk * (y1 - y0) as f64 * r_max / (2.0 * hd)).ceil();
+        let n = if want.is_finite() {
+            (want as usize).clamp(1, max)
+        } else {
+            1
+        };
+        let m = rounding_margin(b.min.abs().max(b.max.abs()).max_element());
+        let (r_in, r_out) = (r_min, r_max);
+        let mut prev = y0;
+        for j in 0..n {
+            let ya = prev;
+            let yb = if j + 1 == n {
+                y1
+            } else {
+                (y0 + (y1 - y0) * ((j + 1) as f32 / n as f32)).clamp(ya, y1)
+            };
+            prev = yb;
+            // The evaluator turns by fl(k·y) (one rounding of the product) with sin and cos
+            // faithful: a margin of a few ulps of the largest angle.
+            let (ka, kb) = (k as f64 * ya as f64, k as f64 * yb as f64);
+            let turn_margin = 2.0 * f32::EPSILON as f64 * ka.abs().max(kb.abs()) + 1e-6;
+            let sector = flat.and_then(|(lo, hi)| {
+                let a0 = lo + ka.min(kb) - turn_margin;
+                let a1 = hi + ka.max(kb) + turn_margin;
+                (a1 - a0 < full).then_some((a0, a1))
+            });
+            let (mut lo, mut hi) = match sector {
+                None => ((-r_out, -r_out), (r_out, r_out)),
+                Some((a0, a1)) => {
+                    let mut lo = (f64::INFINITY, f64::INFINITY);
+                    let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+                    let mut add = |x: f64, z: f64| {
+                        lo = (lo.0.min(x), lo.1.min(z));
+                        hi = (hi.0.max(x), hi.1.max(z));
+                    };
+                    for a in [a0, a1] {
+                        let (s, c) = a.sin_cos();
+                        add(r_in * c, r_in * s);
+                        add(r_out * c, r_out * s);
+                    }
+                    // The axis directions the sector passes (quarter turns within [a0, a1]).
+                    let q = std::f64::consts::FRAC_PI_2;
+                    let mut i = (a0 / q).ceil();
+                    while i * q <= a1 {
+                        match (i as i64).rem_euclid(4) {
+                            0 => add(r_out, 0.0),
+                            1 => add(0.0, r_out),
+                            2 => add(-r_out, 0.0),
+                            _ => add(0.0, -r_out),
+                        }
+                        i += 1.0;
+                    }
+                    (lo, hi)
+                }
+            };
+            // Rotations keep r up to a few ulps: the margin covers them and the casts.
+            lo = (lo.0 - 1e-7 * r_out, lo.1 - 1e-7 * r_out);
+            hi = (hi.0 + 1e-7 * r_out, hi.1 + 1e-7 * r_out);
+            out.push(Aabb::new(
+                Vec3A::new(lo.0 as f32 - m, ya, lo.1 as f32 - m),
+                Vec3A::new(hi.0 as f32 + m, yb, hi.1 as f32 + m),
+            ));
+        }
+        n
+    }
+
     /// An enclosure of D(b) (used for support boxes, at compile time). Thin boxes are cut
     /// into near-cubic pieces first so that the enclosure stays tight.
     pub fn forward_box(&self, b: &Aabb) -> Aabb {
@@ -694,6 +819,50 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Every inverse-twisted point of a box lies in one of its pieces, near the axis and far
+    /// from it, at mild and extreme rates; far out the pieces are much tighter than one box.
+    #[test]
+    fn twist_pieces_enclose_mapped_points() {
+        let mut s = 5u64;
+        for k in [0.0f32, 0.3, -1.3, 0.785, 40.0, 1.7e7] {
+            let w = Warp::Twist { k };
+            for i in 0..300 {
+                let far = [0.5f32, 5.0, 60.0, 3e4][i % 4];
+                let c = Vec3A::new(lcg(&mut s) * far, lcg(&mut s) * 3.0, lcg(&mut s) * far);
+                let h = Vec3A::new(lcg(&mut s).abs(), lcg(&mut s).abs(), lcg(&mut s).abs())
+                    * [0.01f32, 0.2, 2.0][i % 3];
+                let b = Aabb::from_center(c, h);
+                let mut pieces = Vec::new();
+                let n = w.inverse_pieces(&b, 8, &mut pieces);
+                assert!((1..=8).contains(&n) && pieces.len() == n);
+                for _ in 0..100 {
+                    let t = Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
+                    let p = c + h * t;
+                    let q = w.inverse(p);
+                    assert!(
+                        pieces.iter().any(|pc| pc.contains(q)),
+                        "k {k}: {p} -> {q} outside {pieces:?}"
+                    );
+                }
+            }
+        }
+        // A cell at radius 50 turned by 45° per unit: one box spans about 40 cell sides, the
+        // pieces' union about a tenth of its volume.
+        let w = Warp::Twist {
+            k: 45f32.to_radians(),
+        };
+        let b = Aabb::from_center(Vec3A::new(50.0, 0.3, 0.0), Vec3A::splat(0.1));
+        let one = w.inverse_box(&b).unwrap();
+        let mut pieces = Vec::new();
+        w.inverse_pieces(&b, 8, &mut pieces);
+        let vol = |a: &Aabb| {
+            let e = a.max - a.min;
+            e.x * e.y * e.z
+        };
+        let sum: f32 = pieces.iter().map(vol).sum();
+        assert!(sum < 0.1 * vol(&one), "{sum} vs {}", vol(&one));
     }
 
     #[test]
