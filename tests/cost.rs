@@ -21,13 +21,20 @@ const ADDRESS_SPACE_KIB: u64 = 4 << 20;
 
 /// Builds the scene text `ron` at `--res res` in a child under the watchdog; the report.
 fn build(name: &str, ron: &str, res: u32) -> Value {
+    build_args(name, ron, &["--res", &res.to_string()])
+}
+
+/// Builds the scene text `ron` with the lattice arguments `lattice` (e.g. `--res 32`) in a
+/// child under the watchdog; the report.
+fn build_args(name: &str, ron: &str, lattice: &[&str]) -> Value {
     let dir = tempfile::tempdir().expect("temporary folder");
     let scene = dir.path().join(format!("{name}.ron"));
     std::fs::write(&scene, ron).expect("scene written");
     let out = dir.path().join("out.vdb");
     let report = dir.path().join("report.json");
     let script = format!(
-        "ulimit -v {ADDRESS_SPACE_KIB} && exec timeout {TIMEOUT_S} \"$0\" build \"$1\" --res {res} -o \"$2\" --report \"$3\""
+        "ulimit -v {ADDRESS_SPACE_KIB} && exec timeout {TIMEOUT_S} \"$0\" build \"$1\" {} -o \"$2\" --report \"$3\"",
+        lattice.join(" ")
     );
     let o = Command::new("sh")
         .arg("-c")
@@ -40,7 +47,7 @@ fn build(name: &str, ron: &str, res: u32) -> Value {
         .expect("sh runs");
     assert!(
         o.status.success(),
-        "{name} at res {res} failed or exceeded the watchdog ({TIMEOUT_S} s, {ADDRESS_SPACE_KIB} KiB): {:?}\n{}",
+        "{name} ({lattice:?}) failed or exceeded the watchdog ({TIMEOUT_S} s, {ADDRESS_SPACE_KIB} KiB): {:?}\n{}",
         o.status,
         String::from_utf8_lossy(&o.stderr)
     );
@@ -147,5 +154,95 @@ fn controlled_blend_of_many_groups() {
     assert!(
         per <= reach && supporting <= per,
         "{per} primitives per evaluation ({supporting} supporting), at most {reach} reach a leaf"
+    );
+}
+
+/// A torus of revolution about y, ring radius 50 and tube radius 5, optionally twisted about
+/// its own axis (`degrees` per unit).
+fn ring(degrees: Option<f64>) -> String {
+    let torus = "Primitive(skeleton: Circle(center: (0.0, 0.0, 0.0), normal: (0.0, 1.0, 0.0), ring_radius: 50.0), radius: 5.0)";
+    match degrees {
+        Some(d) => {
+            format!("Scene(name: \"ring\", root: Twist(degrees_per_unit: {d:?}, child: {torus}))\n")
+        }
+        None => format!("Scene(name: \"ring\", root: {torus})\n"),
+    }
+}
+
+#[test]
+fn a_twisted_torus_costs_what_the_torus_does() {
+    // Turning a torus of revolution about its own axis leaves it the same set: the twisted
+    // build must sample the same surface (the same active voxels up to rounding) with about
+    // the same work, although far from the axis a twist's Jacobian reaches 1 + k·r ≈ 40.
+    let res = 128;
+    let plain = build("torus", &ring(None), res);
+    let (fp, ap) = (
+        count(&plain, "field_evaluations"),
+        count(&plain, "active_voxels"),
+    );
+    for degrees in [45.0, 1e9] {
+        let twisted = build("twisted", &ring(Some(degrees)), res);
+        let (ft, at) = (
+            count(&twisted, "field_evaluations"),
+            count(&twisted, "active_voxels"),
+        );
+        assert!(
+            (at - ap).abs() <= 0.02 * ap || degrees > 1e3,
+            "{degrees}°/unit: {at} active voxels, the torus {ap}"
+        );
+        // At 1e9 °/unit a voxel row turns by ~1e8 radians to the next: the pieces are whole
+        // annuli, so less culling; still a bounded multiple of the active voxels.
+        let per = if degrees > 1e3 { 32.0 } else { 6.0 };
+        assert!(
+            ft <= per * at.max(ap) && ft <= per * fp,
+            "{degrees}°/unit: {ft} field evaluations for {at} active voxels (the torus: {fp} for {ap})"
+        );
+        let it = interval_evaluations(&twisted);
+        let ip = interval_evaluations(&plain);
+        assert!(
+            it <= 8.0 * ip,
+            "{degrees}°/unit: {it} interval evaluations (the torus: {ip})"
+        );
+    }
+}
+
+#[test]
+fn a_model_flat_along_one_axis_and_huge_along_another_builds_in_bounded_work() {
+    // A ball scaled by (1e9, 1e-9, 1): the surface-box search used to cut the thin axes
+    // along with the wide one, 45 million cells (the unit test of `sample::extent` counts
+    // them); the samples are a few per active voxel.
+    let ron = "Scene(name: \"flat\", root: Scale(factors: (1e9, 1e-9, 1.0), child: Primitive(skeleton: Point(center: (0.0, 0.0, 0.0)), radius: 1.0)))\n";
+    let rep = build("flat", ron, 512);
+    let f = count(&rep, "field_evaluations");
+    let active = count(&rep, "active_voxels");
+    assert!(
+        active > 0.0 && f <= 8.0 * active,
+        "{f} field evaluations, {active} active voxels"
+    );
+}
+
+#[test]
+fn a_point_far_from_the_origin_costs_what_one_at_the_origin_does() {
+    // The same point at y = 0 and y = 1e5 on the same lattice (1e5 is a whole number of
+    // voxels of 1/32): the same active voxels, and the far one's bounds no longer grow with
+    // |y| (rounding margins of the distance from the point, not of the coordinates).
+    let dot = |y: f64| {
+        format!(
+            "Scene(name: \"dot\", root: Primitive(skeleton: Point(center: (0.0, {y:?}, 0.0)), radius: 0.4))\n"
+        )
+    };
+    let near = build_args("near", &dot(0.0), &["--voxel-size", "0.03125"]);
+    let far = build_args("far", &dot(1e5), &["--voxel-size", "0.03125"]);
+    let (an, af) = (count(&near, "active_voxels"), count(&far, "active_voxels"));
+    assert_eq!(an, af, "active voxels near and far");
+    let (fnear, ffar) = (
+        count(&near, "field_evaluations"),
+        count(&far, "field_evaluations"),
+    );
+    // The sampler's cell boxes are still rounded outward by a margin relative to the
+    // coordinates (a few voxels at 1e5): up to 2.5 times the evaluations, not 20.
+    assert!(
+        ffar <= 2.5 * fnear,
+        "far: {ffar} field evaluations, near: {fnear} ({an} active voxels)"
     );
 }

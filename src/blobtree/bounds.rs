@@ -15,6 +15,24 @@ use super::interval::{Aabb, Interval, rounding_margin};
 use super::model::Model;
 use super::program::{Op, Program};
 
+/// The working space of [`Model::bounds_into`], one per thread.
+#[derive(Default)]
+struct Scratch {
+    ev: Evaluator,
+    centre: Vec<f32>,
+    boxes: Vec<Aabb>,
+    balls: Vec<(Vec3A, f32)>,
+    jac: Vec<f32>,
+    pieces: Vec<Aabb>,
+    piece_range: Vec<(u32, u32)>,
+    stack: Vec<Bound>,
+    out: Vec<Bound>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
+}
+
 /// The most pieces a warp's image of a box is cut into (see [`super::warp::Warp::inverse_pieces`]).
 const MAX_PIECES: usize = 8;
 
@@ -38,35 +56,58 @@ impl Model {
 
     /// Per instruction of `program`, an interval containing its field over `b`.
     pub fn bounds(&self, program: &Program, b: &Aabb) -> Vec<Interval> {
-        self.bounds_detailed(program, b)
-            .into_iter()
-            .map(|x| x.interval)
-            .collect()
+        SCRATCH.with(|s| {
+            let s = &mut *s.borrow_mut();
+            self.bounds_into(program, b, s);
+            s.out.iter().map(|x| x.interval).collect()
+        })
     }
 
     /// Per instruction of `program`, the interval and local Lipschitz constant over `b`.
     pub fn bounds_detailed(&self, program: &Program, b: &Aabb) -> Vec<Bound> {
-        let mut ev = Evaluator::new();
-        let mut centre = Vec::with_capacity(program.len());
+        SCRATCH.with(|s| {
+            let s = &mut *s.borrow_mut();
+            self.bounds_into(program, b, s);
+            s.out.clone()
+        })
+    }
+
+    /// [`Model::bounds_detailed`] into `s.out`, with the working space of `s` (so that a
+    /// search asking for many boxes allocates nothing per box).
+    fn bounds_into(&self, program: &Program, b: &Aabb, s: &mut Scratch) {
+        let Scratch {
+            ev,
+            centre,
+            boxes,
+            balls,
+            jac,
+            pieces,
+            piece_range,
+            stack,
+            out,
+        } = s;
+        for v in [&mut *boxes, &mut *pieces] {
+            v.clear();
+        }
+        balls.clear();
+        jac.clear();
+        piece_range.clear();
+        stack.clear();
+        out.clear();
         let c = b.center();
         let h = b.half_diagonal();
         let lipschitz_ok = h.is_finite() && c.is_finite();
         if lipschitz_ok {
-            ev.run_recording(self, program, c, &mut centre);
+            ev.run_recording(self, program, c, centre);
         }
         // Per slot, two enclosures of the query region: a box and a ball (a ball maps to a
         // ball under rotations, so chains of rotated warps do not inflate it), and a bound on
         // ‖∂(slot point)/∂(world point)‖ over the region.
-        let mut boxes = Vec::with_capacity(program.slot_count());
-        let mut balls = Vec::with_capacity(program.slot_count());
-        let mut jac = Vec::with_capacity(program.slot_count());
         boxes.push(*b);
         balls.push((c, h));
         jac.push(1.0f32);
         // Per slot, a range of `pieces`: boxes whose union also encloses the region, where one
         // box is loose (a twist far from its axis).
-        let mut pieces: Vec<Aabb> = Vec::new();
-        let mut piece_range: Vec<(u32, u32)> = Vec::with_capacity(program.slot_count());
         piece_range.push((0, 0));
         for sr in &program.spaces {
             let sp = &self.spaces[sr.space as usize];
@@ -89,7 +130,7 @@ impl Model {
                 }
             }
             let start = pieces.len();
-            let n = sp.warp.inverse_pieces(&pre, MAX_PIECES, &mut pieces);
+            let n = sp.warp.inverse_pieces(&pre, MAX_PIECES, pieces);
             let slot = boxes.len() - 1;
             if n > 0 {
                 // Each piece encloses its part of the image, and so does the slot's box.
@@ -104,8 +145,6 @@ impl Model {
             }
             piece_range.push((start as u32, pieces.len() as u32));
         }
-        let mut stack: Vec<Bound> = Vec::with_capacity(program.max_stack());
-        let mut out = Vec::with_capacity(program.len());
         for (idx, ins) in program.instrs.iter().enumerate() {
             let a = ins.arity as usize;
             let base = stack.len() - a;
@@ -314,7 +353,6 @@ impl Model {
             stack.push(bd);
             out.push(bd);
         }
-        out
     }
 
     /// The root's interval and local Lipschitz constant over `b`.

@@ -70,6 +70,16 @@ fn search(model: &Model, support: &Aabb, tol: f32) -> Option<Aabb> {
     })
 }
 
+/// The most cells one extreme's search visits. Past it the search ends with the most
+/// extreme face of the cells left: still a bound of the surface, looser than `tol` (a flat
+/// extreme face of a large model at a fine tolerance needs area / tol² cells). The murex at
+/// res 2048 visits under a quarter of it.
+const MAX_VISITS: usize = 1 << 21;
+
+/// An axis is split only while its side is above 1/`THIN` of the tolerance (a power of two,
+/// so `side · THIN` is exact).
+const THIN: f32 = 1024.0;
+
 /// One extreme of the surface, and the tolerances `[below, above)` that give the same search.
 struct Extreme {
     value: Option<f32>,
@@ -77,6 +87,8 @@ struct Extreme {
     below: f32,
     /// The smallest cell side the size test subdivided (+∞ if none).
     above: f32,
+    /// Cells visited.
+    visits: usize,
 }
 
 fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> Extreme {
@@ -86,7 +98,29 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> E
     let (mut below, mut above) = (f32::NEG_INFINITY, f32::INFINITY);
     // Children share their parent's pruned program.
     let mut stack: Vec<(Aabb, Rc<Program>)> = vec![(*support, Rc::new(model.program().clone()))];
+    let mut visits = 0usize;
     while let Some((cell, prog)) = stack.pop() {
+        visits += 1;
+        if visits > MAX_VISITS {
+            // Out of budget: the most extreme face of the cells left (and of the best) still
+            // bounds the surface; only this tolerance gives this search.
+            stack.push((cell, prog));
+            let rest = stack.iter().map(|(c, _)| far(c));
+            let value = rest
+                .chain(best)
+                .reduce(|a, b| if better(a, b) { a } else { b });
+            let above = if tol > 0.0 && tol.is_finite() {
+                f32::from_bits(tol.to_bits() + 1)
+            } else {
+                tol
+            };
+            return Extreme {
+                value,
+                below: tol,
+                above,
+                visits,
+            };
+        }
         if let Some(b) = best {
             if !better(far(&cell), b) {
                 continue;
@@ -100,11 +134,26 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> E
         // Split only the axes whose midpoint f32 can tell from the ends: far from the origin
         // (or with a `tol` below the coordinates' ulp) a cell stops shrinking at one ulp, and
         // splitting it further would only copy it, without end.
+        // Nor the axes far thinner than the tolerance (below 1/1024 of it): a model thin
+        // along one axis and wide along another would otherwise be cut along the thin one
+        // down to 1/1024 and less of its own size, without need. Whether an axis is split
+        // depends on `tol`: each outcome bounds the tolerances that search the same way.
         let c = cell.center();
-        let mask: usize = (0..3)
-            .filter(|&a| c[a] > cell.min[a] && c[a] < cell.max[a])
-            .map(|a| 1 << a)
-            .sum();
+        let mut mask = 0usize;
+        let side = cell.max - cell.min;
+        let mut thin = (f32::NEG_INFINITY, f32::INFINITY);
+        for a in 0..3 {
+            if !(c[a] > cell.min[a] && c[a] < cell.max[a]) {
+                continue;
+            }
+            let s = side[a] * THIN;
+            if s <= tol {
+                thin.0 = thin.0.max(s);
+            } else {
+                thin.1 = thin.1.min(s);
+                mask |= 1 << a;
+            }
+        }
         // A cell wholly inside reaches its far face (as its most extreme sub-cell would): no
         // need to subdivide it. The size test is the only use of `tol`: its outcomes bound
         // the tolerances that search the same way.
@@ -119,11 +168,20 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> E
                 false
             }
         };
+        if !inside && !small {
+            below = below.max(thin.0);
+            above = above.min(thin.1);
+        }
         if inside || small || mask == 0 {
             best = Some(far(&cell));
             continue;
         }
-        let child_prog = Rc::new(prog.prune_with(model, &bounds));
+        // A single instruction has nothing to prune (the cell straddles: it is not zero).
+        let child_prog = if prog.len() == 1 {
+            Rc::clone(&prog)
+        } else {
+            Rc::new(prog.prune_with(model, &bounds))
+        };
         let mut kids: Vec<Aabb> = (0..8)
             .filter(|k| k & !mask == 0)
             .map(|k| {
@@ -156,6 +214,7 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> E
         value: best,
         below,
         above,
+        visits,
     }
 }
 
@@ -178,6 +237,45 @@ mod tests {
             b.max.x >= 1.25 && b.max.x < 1.252 && b.max.y >= 0.25 && b.max.y < 0.252,
             "{b:?}"
         );
+    }
+
+    /// A ball flattened to (1e9, 1e-9, 1): the searches cut the wide axis, not the thin ones
+    /// below a thousandth of the tolerance (they visited 45 million cells), and the box holds
+    /// the surface. (It is not tight: rounding margins at coordinates of 1e9 keep the bounds
+    /// from deciding cells, so it is about the support box, as before.)
+    #[test]
+    fn a_flat_wide_model_is_searched_in_few_cells() {
+        let node = crate::blobtree::Node::point([0.0; 3], 1.0).scale([1e9, 1e-9, 1.0]);
+        let m = Model::compile(&node).unwrap();
+        let support = m.support();
+        for k in 0..6 {
+            let e = extreme(&m, &support, k / 2, k % 2 == 1, 1e6);
+            let surface = [1e9f32, 1e-9, 1.0][k / 2];
+            let got = e.value.unwrap();
+            assert!(
+                e.visits < 20_000
+                    && if k % 2 == 1 {
+                        got >= surface
+                    } else {
+                        got <= -surface
+                    },
+                "extreme {k}: {got} in {} cells",
+                e.visits
+            );
+        }
+    }
+
+    /// Past the budget a search still returns a bound of the surface.
+    #[test]
+    fn an_exhausted_search_still_bounds_the_surface() {
+        let m = Model::compile(&builtin("torus").unwrap()).unwrap();
+        let support = m.support();
+        // Far below any useful tolerance: the flat top of the tube needs more cells than the
+        // budget.
+        let e = extreme(&m, &support, 1, true, 1e-6);
+        assert!(e.visits > MAX_VISITS);
+        let top = e.value.unwrap();
+        assert!((0.25..=support.max.y).contains(&top), "{top}");
     }
 
     /// The box of six plain searches at `tol` after `surface_box`'s clamps, never remembered.
