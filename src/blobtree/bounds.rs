@@ -183,16 +183,7 @@ impl Model {
                         }
                         let dmax = dmax.max(dmin);
                         let mag = lb.min.abs().max(lb.max.abs()).max_element();
-                        let mut scale = mag.max(pr.scale);
-                        // An identity `to_local` maps points exactly (products by 1 and 0,
-                        // sums with 0), so the ball's centre and the box are exact and only
-                        // the shape's own rounding is left.
-                        if pr.to_local == glam::Affine3A::IDENTITY {
-                            if let Some(a) = pr.shape.anchored_scale(&lb) {
-                                scale = scale.min(a.max(1.0));
-                            }
-                        }
-                        let eps = 2.0 * rounding_margin(scale);
+                        let eps = 2.0 * rounding_margin(mag.max(pr.scale));
                         let (dmin, dmax) = ((dmin - eps).max(0.0), dmax + eps);
                         if dmin >= pr.r {
                             Bound {

@@ -97,8 +97,7 @@ impl Aabb {
     /// An enclosure of the image of the box under an affine map: the box of its 8 mapped
     /// corners (exact for the parallelepiped), grown by a rounding margin.
     pub fn transformed(&self, m: &Affine3A) -> Aabb {
-        // The identity maps every point exactly (products by 1 and 0, sums with 0).
-        if self.is_empty() || *m == Affine3A::IDENTITY {
+        if self.is_empty() {
             return *self;
         }
         let c = m.transform_point3a(self.center());

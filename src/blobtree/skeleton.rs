@@ -247,18 +247,6 @@ impl Shape {
         }
     }
 
-    /// For a shape whose distance (and [`Shape::distance_range`]) over `b` is computed from
-    /// differences p − c alone, each rounded relative to itself, the magnitude it rounds at:
-    /// the box's reach from c, wherever c lies (a point far from the origin rounds as one at
-    /// the origin). `None` for shapes that round at the coordinates themselves (a segment's
-    /// nearest point a + t·ab, the skeleton boxes of the others).
-    pub fn anchored_scale(&self, b: &Aabb) -> Option<f32> {
-        match *self {
-            Shape::Point { c } => Some((b.min - c).abs().max((b.max - c).abs()).max_element()),
-            _ => None,
-        }
-    }
-
     /// Bounds `[d_min, d_max]` of the effective distance over the box.
     pub fn distance_range(&self, b: &Aabb) -> (f32, f32) {
         if let Shape::Point { c } = *self {

@@ -10,6 +10,12 @@
 //! resolution's, the report's at 1/8 voxel, the plan's at one voxel) are so searched at most
 //! once each, and the resolution's and the report's, whose tolerances differ by a fraction of
 //! a per cent, are almost always one search: the same box, bit for bit, as searching again.
+//!
+//! The work is bounded whatever the model: an axis far thinner than the tolerance is not cut
+//! (a model flat along one axis and wide along another), and a search that visits
+//! `MAX_VISITS` cells ends there with the most extreme face of the cells left, still a bound
+//! of the surface but looser than the tolerance (a large flat extreme face at a fine
+//! tolerance: area / tol² cells).
 
 use std::rc::Rc;
 
@@ -87,7 +93,8 @@ struct Extreme {
     below: f32,
     /// The smallest cell side the size test subdivided (+∞ if none).
     above: f32,
-    /// Cells visited.
+    /// Cells visited (read by the tests).
+    #[cfg_attr(not(test), allow(dead_code))]
     visits: usize,
 }
 
