@@ -28,6 +28,13 @@ pub fn rebuild(ls: &LevelSet, band: f64) -> Result<LevelSet, OpsError> {
     }
     let t = ls.transform();
     let h = t.voxel_size;
+    // The march runs in f32: a voxel size that rounds to 0 or ∞ there has no distances.
+    let (hf, bgf) = (h as f32, (band * h) as f32);
+    if !(hf > 0.0 && hf.is_finite() && bgf > 0.0 && bgf.is_finite()) {
+        return Err(OpsError::BadOption(format!(
+            "the voxel size {h} and band {band} are outside what single precision can march"
+        )));
+    }
     let bg = (band * h) as f32;
     // A voxel within the new band lies within (band − old band + 1) voxels of an active one.
     let grow = ((band - ls.band() + 1.0).max(0.0) / LEAF_DIM as f64).ceil() as i32;
