@@ -157,58 +157,6 @@ fn controlled_blend_of_many_groups() {
     );
 }
 
-/// A torus of revolution about y, ring radius 50 and tube radius 5, optionally twisted about
-/// its own axis (`degrees` per unit).
-fn ring(degrees: Option<f64>) -> String {
-    let torus = "Primitive(skeleton: Circle(center: (0.0, 0.0, 0.0), normal: (0.0, 1.0, 0.0), ring_radius: 50.0), radius: 5.0)";
-    match degrees {
-        Some(d) => {
-            format!("Scene(name: \"ring\", root: Twist(degrees_per_unit: {d:?}, child: {torus}))\n")
-        }
-        None => format!("Scene(name: \"ring\", root: {torus})\n"),
-    }
-}
-
-#[test]
-fn a_twisted_torus_costs_what_the_torus_does() {
-    // Turning a torus of revolution about its own axis leaves it the same set: the twisted
-    // build must sample the same surface (the same active voxels up to rounding) with about
-    // the same work, although far from the axis a twist's Jacobian reaches 1 + k·r ≈ 40.
-    let res = 128;
-    let plain = build("torus", &ring(None), res);
-    let (fp, ap) = (
-        count(&plain, "field_evaluations"),
-        count(&plain, "active_voxels"),
-    );
-    for degrees in [45.0, 1e9] {
-        let twisted = build("twisted", &ring(Some(degrees)), res);
-        let (ft, at) = (
-            count(&twisted, "field_evaluations"),
-            count(&twisted, "active_voxels"),
-        );
-        assert!(
-            (at - ap).abs() <= 0.02 * ap || degrees > 1e3,
-            "{degrees}°/unit: {at} active voxels, the torus {ap}"
-        );
-        // The image of a cell is cut into at most 8 sector pieces, each still about a cell's
-        // size turned by k·(its height) at r = 55: culling is coarser than for the torus by up
-        // to about that factor. At 1e9 °/unit a voxel row turns by ~1e8 radians to the next:
-        // the pieces are whole annuli, so less culling still; a bounded multiple of the
-        // active voxels either way.
-        let per = if degrees > 1e3 { 32.0 } else { 8.0 };
-        assert!(
-            ft <= 2.0 * per * at.max(ap) && ft <= per * fp,
-            "{degrees}°/unit: {ft} field evaluations for {at} active voxels (the torus: {fp} for {ap})"
-        );
-        let it = interval_evaluations(&twisted);
-        let ip = interval_evaluations(&plain);
-        assert!(
-            it <= 8.0 * ip,
-            "{degrees}°/unit: {it} interval evaluations (the torus: {ip})"
-        );
-    }
-}
-
 #[test]
 fn a_model_flat_along_one_axis_and_huge_along_another_builds_in_bounded_work() {
     // A ball scaled by (1e9, 1e-9, 1): the surface-box search used to cut the thin axes

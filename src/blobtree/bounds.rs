@@ -23,8 +23,6 @@ struct Scratch {
     boxes: Vec<Aabb>,
     balls: Vec<(Vec3A, f32)>,
     jac: Vec<f32>,
-    pieces: Vec<Aabb>,
-    piece_range: Vec<(u32, u32)>,
     stack: Vec<Bound>,
     out: Vec<Bound>,
 }
@@ -32,9 +30,6 @@ struct Scratch {
 thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
 }
-
-/// The most pieces a warp's image of a box is cut into (see [`super::warp::Warp::inverse_pieces`]).
-const MAX_PIECES: usize = 8;
 
 /// An interval with the local Lipschitz constant of the same node on the same box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,17 +76,12 @@ impl Model {
             boxes,
             balls,
             jac,
-            pieces,
-            piece_range,
             stack,
             out,
         } = s;
-        for v in [&mut *boxes, &mut *pieces] {
-            v.clear();
-        }
+        boxes.clear();
         balls.clear();
         jac.clear();
-        piece_range.clear();
         stack.clear();
         out.clear();
         let c = b.center();
@@ -106,9 +96,6 @@ impl Model {
         boxes.push(*b);
         balls.push((c, h));
         jac.push(1.0f32);
-        // Per slot, a range of `pieces`: boxes whose union also encloses the region, where one
-        // box is loose (a twist far from its axis).
-        piece_range.push((0, 0));
         for sr in &program.spaces {
             let sp = &self.spaces[sr.space as usize];
             let p = sr.parent as usize;
@@ -129,21 +116,6 @@ impl Model {
                     jac.push(jac[p] * sp.pre_norm * sp.global_jacobian);
                 }
             }
-            let start = pieces.len();
-            let n = sp.warp.inverse_pieces(&pre, MAX_PIECES, pieces);
-            let slot = boxes.len() - 1;
-            if n > 0 {
-                // Each piece encloses its part of the image, and so does the slot's box.
-                let mut union = Aabb::EMPTY;
-                for pc in &mut pieces[start..] {
-                    *pc = pc.intersection(&boxes[slot]);
-                    union = union.union(pc);
-                }
-                if !union.is_empty() {
-                    boxes[slot] = boxes[slot].intersection(&union);
-                }
-            }
-            piece_range.push((start as u32, pieces.len() as u32));
         }
         for (idx, ins) in program.instrs.iter().enumerate() {
             let a = ins.arity as usize;
@@ -167,20 +139,6 @@ impl Model {
                         let dc = pr.shape.distance(lc);
                         dmin = dmin.max(dc - lr);
                         dmax = dmax.min(dc + lr);
-                        let (p0, p1) = piece_range[slot as usize];
-                        if p1 > p0 {
-                            let (lo, hi) = pieces[p0 as usize..p1 as usize]
-                                .iter()
-                                .filter(|pc| !pc.is_empty())
-                                .map(|pc| pr.shape.distance_range(&pc.transformed(&pr.to_local)))
-                                .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), (lo, hi)| {
-                                    (a.min(lo), b.max(hi))
-                                });
-                            if lo <= hi {
-                                dmin = dmin.max(lo);
-                                dmax = dmax.min(hi);
-                            }
-                        }
                         let dmax = dmax.max(dmin);
                         let mag = lb.min.abs().max(lb.max.abs()).max_element();
                         let eps = 2.0 * rounding_margin(mag.max(pr.scale));
