@@ -21,13 +21,20 @@ const ADDRESS_SPACE_KIB: u64 = 4 << 20;
 
 /// Builds the scene text `ron` at `--res res` in a child under the watchdog; the report.
 fn build(name: &str, ron: &str, res: u32) -> Value {
+    build_args(name, ron, &["--res", &res.to_string()])
+}
+
+/// Builds the scene text `ron` with the lattice arguments `lattice` (e.g. `--res 32`) in a
+/// child under the watchdog; the report.
+fn build_args(name: &str, ron: &str, lattice: &[&str]) -> Value {
     let dir = tempfile::tempdir().expect("temporary folder");
     let scene = dir.path().join(format!("{name}.ron"));
     std::fs::write(&scene, ron).expect("scene written");
     let out = dir.path().join("out.vdb");
     let report = dir.path().join("report.json");
     let script = format!(
-        "ulimit -v {ADDRESS_SPACE_KIB} && exec timeout {TIMEOUT_S} \"$0\" build \"$1\" --res {res} -o \"$2\" --report \"$3\""
+        "ulimit -v {ADDRESS_SPACE_KIB} && exec timeout {TIMEOUT_S} \"$0\" build \"$1\" {} -o \"$2\" --report \"$3\"",
+        lattice.join(" ")
     );
     let o = Command::new("sh")
         .arg("-c")
@@ -40,7 +47,7 @@ fn build(name: &str, ron: &str, res: u32) -> Value {
         .expect("sh runs");
     assert!(
         o.status.success(),
-        "{name} at res {res} failed or exceeded the watchdog ({TIMEOUT_S} s, {ADDRESS_SPACE_KIB} KiB): {:?}\n{}",
+        "{name} ({lattice:?}) failed or exceeded the watchdog ({TIMEOUT_S} s, {ADDRESS_SPACE_KIB} KiB): {:?}\n{}",
         o.status,
         String::from_utf8_lossy(&o.stderr)
     );
@@ -147,5 +154,20 @@ fn controlled_blend_of_many_groups() {
     assert!(
         per <= reach && supporting <= per,
         "{per} primitives per evaluation ({supporting} supporting), at most {reach} reach a leaf"
+    );
+}
+
+#[test]
+fn a_model_flat_along_one_axis_and_huge_along_another_builds_in_bounded_work() {
+    // A ball scaled by (1e9, 1e-9, 1): the surface-box search used to cut the thin axes
+    // along with the wide one, 45 million cells (the unit test of `sample::extent` counts
+    // them); the samples are a few per active voxel.
+    let ron = "Scene(name: \"flat\", root: Scale(factors: (1e9, 1e-9, 1.0), child: Primitive(skeleton: Point(center: (0.0, 0.0, 0.0)), radius: 1.0)))\n";
+    let rep = build("flat", ron, 512);
+    let f = count(&rep, "field_evaluations");
+    let active = count(&rep, "active_voxels");
+    assert!(
+        active > 0.0 && f <= 8.0 * active,
+        "{f} field evaluations, {active} active voxels"
     );
 }

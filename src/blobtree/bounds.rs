@@ -15,6 +15,22 @@ use super::interval::{Aabb, Interval, rounding_margin};
 use super::model::Model;
 use super::program::{Op, Program};
 
+/// The working space of [`Model::bounds_into`], one per thread.
+#[derive(Default)]
+struct Scratch {
+    ev: Evaluator,
+    centre: Vec<f32>,
+    boxes: Vec<Aabb>,
+    balls: Vec<(Vec3A, f32)>,
+    jac: Vec<f32>,
+    stack: Vec<Bound>,
+    out: Vec<Bound>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
+}
+
 /// An interval with the local Lipschitz constant of the same node on the same box.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bound {
@@ -35,35 +51,48 @@ impl Model {
 
     /// Per instruction of `program`, an interval containing its field over `b`.
     pub fn bounds(&self, program: &Program, b: &Aabb) -> Vec<Interval> {
-        self.bounds_detailed(program, b)
-            .into_iter()
-            .map(|x| x.interval)
-            .collect()
+        SCRATCH.with(|s| {
+            let s = &mut *s.borrow_mut();
+            self.bounds_into(program, b, s);
+            s.out.iter().map(|x| x.interval).collect()
+        })
     }
 
     /// Per instruction of `program`, the interval and local Lipschitz constant over `b`.
     pub fn bounds_detailed(&self, program: &Program, b: &Aabb) -> Vec<Bound> {
-        let mut centre = Vec::with_capacity(program.len());
+        SCRATCH.with(|s| {
+            let s = &mut *s.borrow_mut();
+            self.bounds_into(program, b, s);
+            s.out.clone()
+        })
+    }
+
+    /// [`Model::bounds_detailed`] into `s.out`, with the working space of `s` (so that a
+    /// search asking for many boxes allocates nothing per box).
+    fn bounds_into(&self, program: &Program, b: &Aabb, s: &mut Scratch) {
+        let Scratch {
+            ev,
+            centre,
+            boxes,
+            balls,
+            jac,
+            stack,
+            out,
+        } = s;
+        boxes.clear();
+        balls.clear();
+        jac.clear();
+        stack.clear();
+        out.clear();
         let c = b.center();
         let h = b.half_diagonal();
         let lipschitz_ok = h.is_finite() && c.is_finite();
         if lipschitz_ok {
-            // One evaluator per thread: the sampler bounds every cell, and a fresh evaluator
-            // allocated its buffers each time (the values do not depend on the scratch).
-            thread_local! {
-                static SCRATCH: std::cell::RefCell<Evaluator> = Default::default();
-            }
-            SCRATCH.with(|ev| match ev.try_borrow_mut() {
-                Ok(mut ev) => ev.run_recording(self, program, c, &mut centre),
-                Err(_) => Evaluator::new().run_recording(self, program, c, &mut centre),
-            });
+            ev.run_recording(self, program, c, centre);
         }
         // Per slot, two enclosures of the query region: a box and a ball (a ball maps to a
         // ball under rotations, so chains of rotated warps do not inflate it), and a bound on
         // ‖∂(slot point)/∂(world point)‖ over the region.
-        let mut boxes = Vec::with_capacity(program.slot_count());
-        let mut balls = Vec::with_capacity(program.slot_count());
-        let mut jac = Vec::with_capacity(program.slot_count());
         boxes.push(*b);
         balls.push((c, h));
         jac.push(1.0f32);
@@ -88,8 +117,6 @@ impl Model {
                 }
             }
         }
-        let mut stack: Vec<Bound> = Vec::with_capacity(program.max_stack());
-        let mut out = Vec::with_capacity(program.len());
         for (idx, ins) in program.instrs.iter().enumerate() {
             let a = ins.arity as usize;
             let base = stack.len() - a;
@@ -111,7 +138,8 @@ impl Model {
                         let lr = br * pr.local_norm;
                         let dc = pr.shape.distance(lc);
                         dmin = dmin.max(dc - lr);
-                        dmax = dmax.min(dc + lr).max(dmin);
+                        dmax = dmax.min(dc + lr);
+                        let dmax = dmax.max(dmin);
                         let mag = lb.min.abs().max(lb.max.abs()).max_element();
                         let eps = 2.0 * rounding_margin(mag.max(pr.scale));
                         let (dmin, dmax) = ((dmin - eps).max(0.0), dmax + eps);
@@ -274,7 +302,6 @@ impl Model {
             stack.push(bd);
             out.push(bd);
         }
-        out
     }
 
     /// The root's interval and local Lipschitz constant over `b`.
