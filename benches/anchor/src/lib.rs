@@ -409,7 +409,7 @@ pub fn whorl_level_set_run(
         let ls = narrow_band(sampled, &NarrowBandOptions::default());
         let band_s = t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let m = mesh::extract(&ls.surface, ls.voxel_size, &MeshOptions::default());
+        let m = mesh::extract(ls.surface(), ls.voxel_size(), &MeshOptions::default());
         let mesh_s = t.elapsed().as_secs_f64();
         Ok((
             WhorlTimes {
