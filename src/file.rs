@@ -169,8 +169,10 @@ where
 
 /// Removes the temporaries (`.NAME.tmp<pid>`, and a tiled build's `.NAME.tmp<pid>.<grid>`
 /// spill files, grid one of `surface`, `color`, `part`, `density`) that an interrupted write
-/// of `path` left behind: only names of exactly that form whose process is no longer running.
-/// Without `/proc` (where liveness cannot be checked) nothing is removed.
+/// of `path` left behind: only names of exactly that form whose process is no longer running
+/// (gone, or a zombie: a killed writer that no parent has reaped yet never writes again; a
+/// container's first process need not reap orphans at all). Without `/proc` (where liveness
+/// cannot be checked) nothing is removed.
 pub fn remove_stale_temporaries(path: &Path) {
     let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else {
         return;
@@ -199,15 +201,58 @@ pub fn remove_stale_temporaries(path: &Path) {
         let ours = !pid.is_empty()
             && pid.bytes().all(|b| b.is_ascii_digit())
             && grid.is_none_or(|g| ["surface", "color", "part", "density"].contains(&g));
-        if ours && !Path::new("/proc").join(pid).exists() {
+        if ours && !process_alive(pid) {
             let _ = std::fs::remove_file(e.path());
         }
     }
 }
 
+/// Whether the process `pid` (decimal digits) exists and is not a zombie: its
+/// `/proc/PID/stat` can be read and its state (the field after the parenthesised command
+/// name, which may itself hold spaces and parentheses) is not `Z` or `X`.
+fn process_alive(pid: &str) -> bool {
+    let Ok(stat) = std::fs::read_to_string(Path::new("/proc").join(pid).join("stat")) else {
+        return false;
+    };
+    let state = stat
+        .rfind(')')
+        .and_then(|i| stat[i + 1..].split_whitespace().next());
+    !matches!(state, Some("Z" | "X" | "x"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A killed writer that is not yet reaped (a zombie) counts as gone: its temporary is
+    /// removed. The child here stays a zombie until `wait`, since this process is its parent.
+    #[test]
+    fn temporaries_of_zombies_are_stale() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut child = std::process::Command::new("sleep")
+            .arg("30")
+            .spawn()
+            .unwrap();
+        let pid = child.id().to_string();
+        let tmp = dir.path().join(format!(".z.vdb.tmp{pid}"));
+        std::fs::write(&tmp, b"x").unwrap();
+        remove_stale_temporaries(&dir.path().join("z.vdb"));
+        assert!(tmp.exists(), "removed while its writer runs");
+        child.kill().unwrap();
+        // The state turns to Z once the kill is delivered (bounded wait: 10 s).
+        let t0 = std::time::Instant::now();
+        while process_alive(&pid) {
+            assert!(
+                t0.elapsed().as_secs() < 10,
+                "pid {pid} never became a zombie"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        assert!(Path::new("/proc").join(&pid).exists(), "still a zombie");
+        remove_stale_temporaries(&dir.path().join("z.vdb"));
+        assert!(!tmp.exists(), "a zombie's temporary is stale");
+        child.wait().unwrap();
+    }
 
     #[test]
     fn stale_temporaries_of_dead_processes_only() {

@@ -19,7 +19,8 @@
 //!   penumbra), fill and rim lights, sky/ground ambient darkened by ray-traced ambient
 //!   occlusion, albedo from the colour grid (a cubic B-spline over the active voxels of the
 //!   4³ around the hit, so colour edges stored per voxel do not step along the lattice),
-//!   normals from a smoothed gradient of φ; a quiet gradient background. Linear RGB throughout; the PNG writer maps to sRGB.
+//!   normals from a smoothed gradient of φ; a quiet gradient background. Linear RGB
+//!   throughout; the PNG writer maps to sRGB.
 //! - **Antialiasing**, adaptive, in two passes: every pixel's centre ray gives its layers
 //!   and a first beauty (shaded with all its occlusion rays); then pixels whose centre ray
 //!   differs from a neighbour's (hit/miss, a depth jump, a turn of the normal, a shadow edge)
