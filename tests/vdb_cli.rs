@@ -140,22 +140,25 @@ fn compression_flag_selects_the_codec() {
         ("active-mask", 0x2),
         ("none", 0x0),
     ];
+    // `whorl build torus --res 40 -o FILE --compression CODEC [EXTRA…]`.
+    let torus = |file: &str, codec: &str, extra: &[&str]| {
+        let mut args = vec![
+            "build",
+            "torus",
+            "--res",
+            "40",
+            "-o",
+            file,
+            "--compression",
+            codec,
+        ];
+        args.extend_from_slice(extra);
+        whorl(&args, d)
+    };
     let mut first: Option<whorl::LevelSet> = None;
     for (name, flags) in expected {
         let file = format!("{name}.vdb");
-        ok(&whorl(
-            &[
-                "build",
-                "torus",
-                "--res",
-                "40",
-                "-o",
-                &file,
-                "--compression",
-                name,
-            ],
-            d,
-        ));
+        ok(&torus(&file, name, &[]));
         let vdb = whorl::io::vdb::read(&d.join(&file)).unwrap();
         for s in &vdb.storage {
             assert_eq!(s.compression, flags, "{name}: {}", s.unique_name);
@@ -172,38 +175,12 @@ fn compression_flag_selects_the_codec() {
             }
         }
     }
-    ok(&whorl(
-        &[
-            "build",
-            "torus",
-            "--res",
-            "40",
-            "-o",
-            "zt.vdb",
-            "--compression",
-            "zip",
-            "--tile-blocks",
-            "1",
-        ],
-        d,
-    ));
+    ok(&torus("zt.vdb", "zip", &["--tile-blocks", "1"]));
     assert_eq!(
         std::fs::read(d.join("zt.vdb")).unwrap(),
         std::fs::read(d.join("zip.vdb")).unwrap()
     );
-    let out = whorl(
-        &[
-            "build",
-            "torus",
-            "--res",
-            "40",
-            "-o",
-            "x.vdb",
-            "--compression",
-            "lzma",
-        ],
-        d,
-    );
+    let out = torus("x.vdb", "lzma", &[]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("'lzma' is not a compression"), "{err}");
