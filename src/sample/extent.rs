@@ -11,11 +11,11 @@
 //! once each, and the resolution's and the report's, whose tolerances differ by a fraction of
 //! a per cent, are almost always one search: the same box, bit for bit, as searching again.
 //!
-//! The work is bounded whatever the model: an axis far thinner than the tolerance is not cut
-//! (a model flat along one axis and wide along another), and a search that visits
-//! `MAX_VISITS` cells ends there with the most extreme face of the cells left, still a bound
-//! of the surface but looser than the tolerance (a large flat extreme face at a fine
-//! tolerance: area / tol² cells).
+//! An axis far thinner than the tolerance is not cut (a model flat along one axis and wide
+//! along another would otherwise be cut along the thin one far below its own size). The work
+//! still grows as the area of a flat extreme face over tol² (a torus's top at 1/4096 of its
+//! size: more than 2 M cells); a budget that ended such a search with a looser box broke the
+//! promised tolerance for ordinary shapes, so there is none.
 
 use std::rc::Rc;
 
@@ -76,12 +76,6 @@ fn search(model: &Model, support: &Aabb, tol: f32) -> Option<Aabb> {
     })
 }
 
-/// The most cells one extreme's search visits. Past it the search ends with the most
-/// extreme face of the cells left: still a bound of the surface, looser than `tol` (a flat
-/// extreme face of a large model at a fine tolerance needs area / tol² cells). The murex at
-/// res 2048 visits under a quarter of it.
-const MAX_VISITS: usize = 1 << 21;
-
 /// An axis is split only while its side is above 1/`THIN` of the tolerance (a power of two,
 /// so `side · THIN` is exact).
 const THIN: f32 = 1024.0;
@@ -108,26 +102,6 @@ fn extreme(model: &Model, support: &Aabb, axis: usize, max: bool, tol: f32) -> E
     let mut visits = 0usize;
     while let Some((cell, prog)) = stack.pop() {
         visits += 1;
-        if visits > MAX_VISITS {
-            // Out of budget: the most extreme face of the cells left (and of the best) still
-            // bounds the surface; only this tolerance gives this search.
-            stack.push((cell, prog));
-            let rest = stack.iter().map(|(c, _)| far(c));
-            let value = rest
-                .chain(best)
-                .reduce(|a, b| if better(a, b) { a } else { b });
-            let above = if tol > 0.0 && tol.is_finite() {
-                f32::from_bits(tol.to_bits() + 1)
-            } else {
-                tol
-            };
-            return Extreme {
-                value,
-                below: tol,
-                above,
-                visits,
-            };
-        }
         if let Some(b) = best {
             if !better(far(&cell), b) {
                 continue;
@@ -270,19 +244,6 @@ mod tests {
                 e.visits
             );
         }
-    }
-
-    /// Past the budget a search still returns a bound of the surface.
-    #[test]
-    fn an_exhausted_search_still_bounds_the_surface() {
-        let m = Model::compile(&builtin("torus").unwrap()).unwrap();
-        let support = m.support();
-        // Far below any useful tolerance: the flat top of the tube needs more cells than the
-        // budget.
-        let e = extreme(&m, &support, 1, true, 1e-6);
-        assert!(e.visits > MAX_VISITS);
-        let top = e.value.unwrap();
-        assert!((0.25..=support.max.y).contains(&top), "{top}");
     }
 
     /// The box of six plain searches at `tol` after `surface_box`'s clamps, never remembered.
