@@ -138,8 +138,7 @@ impl Model {
                         let lr = br * pr.local_norm;
                         let dc = pr.shape.distance(lc);
                         dmin = dmin.max(dc - lr);
-                        dmax = dmax.min(dc + lr);
-                        let dmax = dmax.max(dmin);
+                        dmax = dmax.min(dc + lr).max(dmin);
                         let mag = lb.min.abs().max(lb.max.abs()).max_element();
                         let eps = 2.0 * rounding_margin(mag.max(pr.scale));
                         let (dmin, dmax) = ((dmin - eps).max(0.0), dmax + eps);

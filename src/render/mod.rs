@@ -717,27 +717,35 @@ struct Lookups<'a> {
     stats: TraceStats,
 }
 
-/// Trilinear weights of the 8 corners around `p`, restricted to active voxels: calls
-/// `visit(weight, value)` for each active corner.
-fn active_corners<T: GridValue>(
+/// Calls `visit(weight, value)` for each active voxel of the N³ block from `base`, the
+/// weight the product of the per-axis weights `w[axis][i]` (x outermost, z innermost).
+fn active_stencil<T: GridValue, const N: usize>(
     acc: &mut Accessor<'_, T>,
-    p: Vec3A,
+    base: IVec3,
+    w: [[f32; N]; 3],
     mut visit: impl FnMut(f32, T),
 ) {
-    let b = p.floor();
-    let f = p - b;
-    let base = b.as_ivec3();
-    for i in 0..8 {
-        let c = trace::corner(base, i);
-        if let Probe::Voxel { leaf, offset, .. } = acc.probe(c)
-            && leaf.is_active(offset)
-        {
-            let wx = if i & 4 != 0 { f.x } else { 1.0 - f.x };
-            let wy = if i & 2 != 0 { f.y } else { 1.0 - f.y };
-            let wz = if i & 1 != 0 { f.z } else { 1.0 - f.z };
-            visit(wx * wy * wz, leaf.get(offset));
+    for (i, &ax) in w[0].iter().enumerate() {
+        for (j, &ay) in w[1].iter().enumerate() {
+            for (k, &az) in w[2].iter().enumerate() {
+                let c = base + IVec3::new(i as i32, j as i32, k as i32);
+                if let Probe::Voxel { leaf, offset, .. } = acc.probe(c)
+                    && leaf.is_active(offset)
+                {
+                    visit(ax * ay * az, leaf.get(offset));
+                }
+            }
         }
     }
+}
+
+/// Trilinear weights of the 8 corners around `p`, restricted to active voxels: calls
+/// `visit(weight, value)` for each active corner.
+fn active_corners<T: GridValue>(acc: &mut Accessor<'_, T>, p: Vec3A, visit: impl FnMut(f32, T)) {
+    let b = p.floor();
+    let f = p - b;
+    let lin = |f: f32| [1.0 - f, f];
+    active_stencil(acc, b.as_ivec3(), [lin(f.x), lin(f.y), lin(f.z)], visit);
 }
 
 /// The cubic B-spline weights of the four voxels `floor(p) − 1 ..= floor(p) + 2` along one
@@ -759,31 +767,15 @@ fn bspline_weights(f: f32) -> [f32; 4] {
 /// 2×2×2 of [`active_corners`]: a colour that steps from one voxel to the next (a texture
 /// band's edge, sampled per voxel) is reconstructed with a continuous slope, so the edge
 /// no longer follows the voxel lattice in steps.
-fn active_bspline<T: GridValue>(
-    acc: &mut Accessor<'_, T>,
-    p: Vec3A,
-    mut visit: impl FnMut(f32, T),
-) {
+fn active_bspline<T: GridValue>(acc: &mut Accessor<'_, T>, p: Vec3A, visit: impl FnMut(f32, T)) {
     let b = p.floor();
     let f = p - b;
-    let base = b.as_ivec3() - IVec3::ONE;
-    let (wx, wy, wz) = (
+    let w = [
         bspline_weights(f.x),
         bspline_weights(f.y),
         bspline_weights(f.z),
-    );
-    for (i, &ax) in wx.iter().enumerate() {
-        for (j, &ay) in wy.iter().enumerate() {
-            for (k, &az) in wz.iter().enumerate() {
-                let c = base + IVec3::new(i as i32, j as i32, k as i32);
-                if let Probe::Voxel { leaf, offset, .. } = acc.probe(c)
-                    && leaf.is_active(offset)
-                {
-                    visit(ax * ay * az, leaf.get(offset));
-                }
-            }
-        }
-    }
+    ];
+    active_stencil(acc, b.as_ivec3() - IVec3::ONE, w, visit);
 }
 
 impl Lookups<'_> {
